@@ -1,0 +1,385 @@
+"""Validated YAML: fields (what to simulate) and models (what to fit) as typed objects.
+
+Every input error is raised here as a :class:`~bayeswl.errors.BayeswlInputError` whose one-line
+message names the file, the key and the value. Defaults follow CONVENTIONS.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .cosmology import make_cosmology
+from .errors import BayeswlInputError
+from .priors import Circle, Fixed, Prior, Statement, parse_prior
+from .profiles import get_profile
+from .units import to_value
+
+MACCIO08 = "maccio08"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+# --------------------------------------------------------------------------------------------
+
+def read_yaml(path: str | Path) -> dict:
+    """A YAML mapping from ``path``; a missing file, bad syntax or non-mapping is one error line."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise BayeswlInputError(f"cannot read: {exc.strerror}", source=str(p)) from None
+    return parse_yaml_text(text, source=str(p))
+
+
+def parse_yaml_text(text: str, *, source: str) -> dict:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise BayeswlInputError(f"malformed YAML: {where}{problem}", source=source) from None
+    if not isinstance(data, dict):
+        raise BayeswlInputError("expected a YAML mapping at the top level", source=source,
+                                value=type(data).__name__)
+    return data
+
+
+def _pydantic(cls: type[BaseModel], data: Any, *, source: str, prefix: str):
+    try:
+        return cls.model_validate(data if data is not None else {})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in (prefix, *err["loc"]) if p != "")
+        msg = err["msg"].replace("Value error, ", "")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        raise BayeswlInputError(msg, source=source, key=loc,
+                                value=err.get("input") if err["type"] != "missing" else None
+                                ) from None
+
+
+def _require_mapping(data: Any, *, source: str, key: str) -> dict:
+    if not isinstance(data, dict):
+        raise BayeswlInputError("expected a mapping", source=source, key=key,
+                                value=data if data is None else type(data).__name__)
+    return data
+
+
+# --------------------------------------------------------------------------------------------
+# fields
+# --------------------------------------------------------------------------------------------
+
+class RedshiftSpec(_Strict):
+    """Source redshifts: one value (``fixed``) or the p(z) ∝ z² exp[−(z/z*)^1.5] (``smail``)."""
+
+    kind: Literal["fixed", "smail"] = "fixed"
+    z: float = Field(1.0, gt=0)
+    z_med: float = Field(1.0, gt=0)
+
+
+class GalaxySpec(_Strict):
+    density: float = Field(80.0, gt=0, description="background galaxies per arcmin²")
+    field_size: float = Field(200.0, gt=0, description="side of the square field [arcsec]")
+    poisson: bool = False
+    sigma_int: float = Field(0.3, ge=0, lt=1)
+    redshift: RedshiftSpec = RedshiftSpec()
+
+    @field_validator("field_size", mode="before")
+    @classmethod
+    def _size_unit(cls, v):
+        return to_value(v, "arcsec", key="galaxies.field_size")
+
+    @property
+    def n_expected(self) -> float:
+        return self.density * (self.field_size / 60.0) ** 2
+
+
+class ContaminantSpec(_Strict):
+    shape_bias: float = Field(0.0, ge=0, lt=1, description="σ of the additive bias amplitude")
+    pixel_noise: float = Field(0.0, ge=0, lt=1, description="σ of per-galaxy noise amplitude")
+    member_fraction: float = Field(0.0, ge=0, le=10, description="members / background count")
+
+
+class HaloSpec(_Strict):
+    """One simulated halo: a registered profile and a value for each of its parameters."""
+
+    name: str
+    profile: str
+    values: dict[str, float]
+    concentration_rule: str | None = None
+
+
+class FieldConfig(_Strict):
+    name: str
+    seed: int
+    z_lens: float
+    cosmology: Any = None
+    halos: tuple[HaloSpec, ...]
+    galaxies: GalaxySpec
+    contaminants: ContaminantSpec
+    source: str = "<field>"
+    raw: dict = Field(default_factory=dict, repr=False)
+
+    def truth(self) -> dict[str, dict[str, float]]:
+        """Every halo's profile and parameter values (concentrations resolved)."""
+        cosmo = make_cosmology(self.cosmology)
+        h = float(cosmo.H0.value) / 100.0
+        out = {}
+        for hs in self.halos:
+            vals = dict(hs.values)
+            if hs.concentration_rule == MACCIO08:
+                from .cosmology import maccio08_concentration
+
+                vals["c200"] = float(maccio08_concentration(vals["m200"], h))
+            out[hs.name] = {"profile": hs.profile, **vals}
+        return out
+
+
+_PARAM_UNITS_ALIAS = {"concentration": "c200"}
+
+
+def _halo_value(profile, pname: str, raw: object, *, source: str, key: str) -> float:
+    return to_value(raw, profile.units[pname], key=key, source=source)
+
+
+def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
+    key = f"halos.{name}"
+    spec = _require_mapping(spec, source=source, key=key)
+    if "profile" not in spec:
+        raise BayeswlInputError("missing key", source=source, key=f"{key}.profile")
+    try:
+        profile = get_profile(spec["profile"])
+    except BayeswlInputError:
+        raise BayeswlInputError("unknown profile", source=source, key=f"{key}.profile",
+                                value=spec["profile"]) from None
+    values: dict[str, float] = {}
+    rule = None
+    for k, raw in spec.items():
+        if k == "profile":
+            continue
+        pname = _PARAM_UNITS_ALIAS.get(k, k)
+        if pname not in profile.params:
+            raise BayeswlInputError(f"unknown parameter for profile {profile.name} "
+                                    f"(has {', '.join(profile.params)})", source=source,
+                                    key=f"{key}.{k}", value=raw)
+        if pname == "c200" and raw == MACCIO08:
+            rule = MACCIO08
+            continue
+        values[pname] = _halo_value(profile, pname, raw, source=source, key=f"{key}.{k}")
+    needed = [p for p in profile.params if p not in values and not (p == "c200" and rule)]
+    if needed:
+        raise BayeswlInputError("missing key", source=source, key=f"{key}.{needed[0]}")
+    if values["m200"] <= 0:
+        raise BayeswlInputError("mass must be positive", source=source, key=f"{key}.m200",
+                                value=values["m200"])
+    profile.check(values, source=source, prefix=f"{key}.")
+    return HaloSpec(name=name, profile=profile.name, values=values, concentration_rule=rule)
+
+
+def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
+    """Validate a field mapping (see ``runs/fields/baseline.yaml``)."""
+    data = _require_mapping(data, source=source, key="")
+    allowed = {"name", "seed", "z_lens", "cosmology", "halos", "galaxies", "contaminants"}
+    for k in data:
+        if k not in allowed:
+            raise BayeswlInputError("unknown key", source=source, key=k)
+    for k in ("seed", "halos"):
+        if k not in data:
+            raise BayeswlInputError("missing key", source=source, key=k)
+    seed = data["seed"]
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise BayeswlInputError("seed must be a non-negative integer", source=source, key="seed",
+                                value=seed)
+    z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
+    if not 0 < z_lens < 10:
+        raise BayeswlInputError("must lie in (0, 10)", source=source, key="z_lens", value=z_lens)
+    try:
+        make_cosmology(data.get("cosmology"))
+    except BayeswlInputError as exc:
+        raise BayeswlInputError(str(exc), source=source) from None
+    halos_raw = _require_mapping(data["halos"], source=source, key="halos")
+    if not halos_raw:
+        raise BayeswlInputError("a field needs at least one halo", source=source, key="halos")
+    halos = tuple(parse_field_halo(n, s, source=source) for n, s in halos_raw.items())
+    galaxies = _pydantic(GalaxySpec, data.get("galaxies"), source=source, prefix="galaxies")
+    if galaxies.n_expected < 1:
+        raise BayeswlInputError("the field has no galaxies (density × area < 1)", source=source,
+                                key="galaxies.density", value=galaxies.density)
+    contaminants = _pydantic(ContaminantSpec, data.get("contaminants"), source=source,
+                             prefix="contaminants")
+    return FieldConfig(name=str(data.get("name", Path(source).stem)), seed=seed, z_lens=z_lens,
+                       cosmology=data.get("cosmology"), halos=halos, galaxies=galaxies,
+                       contaminants=contaminants, source=source, raw=data)
+
+
+def load_field(path: str | Path) -> FieldConfig:
+    return field_from_dict(read_yaml(path), source=str(path))
+
+
+# --------------------------------------------------------------------------------------------
+# models
+# --------------------------------------------------------------------------------------------
+
+class LikelihoodSpec(_Strict):
+    sigma_int: float = Field(0.3, gt=0, lt=1)
+    sigma_shape: float = Field(0.0, ge=0, lt=1)
+    z_source: float | Literal["per_galaxy"] = 1.0
+    exclude_members: bool = False
+
+    @property
+    def sigma(self) -> float:
+        return float(np.hypot(self.sigma_int, self.sigma_shape))
+
+
+class SamplerSpec(_Strict):
+    method: Literal["static", "dynamic"] = "static"
+    nlive: int = Field(250, ge=10)
+    bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
+    sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
+    walks: int | None = Field(10, ge=1)
+    slices: int | None = Field(None, ge=1)
+    dlogz: float = Field(0.1, gt=0)
+    maxcall: int | None = Field(None, ge=1)
+    seed: int = Field(0, ge=0)
+    checkpoint_every: float = Field(60.0, gt=0, description="seconds")
+
+
+class ModelHalo(_Strict):
+    """One fitted halo: its profile, a prior per free parameter, fixed values, a c(M) rule."""
+
+    name: str
+    profile: str
+    priors: dict[str, Prior]
+    concentration_rule: str | None = None
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+class ModelConfig(_Strict):
+    name: str
+    halos: tuple[ModelHalo, ...]
+    statements: tuple[Statement, ...] = ()
+    likelihood: LikelihoodSpec = LikelihoodSpec()
+    sampler: SamplerSpec = SamplerSpec()
+    z_lens: float = 0.6
+    cosmology: Any = None
+    source: str = "<model>"
+    text: str = ""
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+    def free_parameters(self) -> list[str]:
+        """Names ``halo.param`` of the sampled parameters, in sampler order."""
+        names = []
+        for h in self.halos:
+            for pname, prior in h.priors.items():
+                if isinstance(prior, Circle):
+                    names += [f"{h.name}.x", f"{h.name}.y"]
+                elif not isinstance(prior, Fixed):
+                    names.append(f"{h.name}.{pname}")
+        return names
+
+
+def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
+    key = f"halos.{name}"
+    spec = _require_mapping(spec, source=source, key=key)
+    if "profile" not in spec:
+        raise BayeswlInputError("missing key", source=source, key=f"{key}.profile")
+    try:
+        profile = get_profile(spec["profile"])
+    except BayeswlInputError:
+        raise BayeswlInputError("unknown profile", source=source, key=f"{key}.profile",
+                                value=spec["profile"]) from None
+    priors: dict[str, Prior] = {}
+    rule = None
+    for k, raw in spec.items():
+        if k == "profile":
+            continue
+        if k == "position":
+            prior = parse_prior(raw, key=f"{key}.position", source=source)
+            if not isinstance(prior, Circle):
+                raise BayeswlInputError("position takes a joint prior: circle(x0, y0, radius)",
+                                        source=source, key=f"{key}.position", value=raw)
+            priors["position"] = prior
+            continue
+        pname = _PARAM_UNITS_ALIAS.get(k, k)
+        if pname not in profile.params:
+            raise BayeswlInputError(f"unknown parameter for profile {profile.name} "
+                                    f"(has {', '.join(profile.params)})", source=source,
+                                    key=f"{key}.{k}", value=raw)
+        if pname == "c200" and raw == MACCIO08:
+            rule = MACCIO08
+            continue
+        prior = parse_prior(raw, key=f"{key}.{k}", source=source)
+        lo, hi = prior.bounds
+        plo, phi = profile.bounds[pname]
+        if isinstance(prior, Fixed):
+            profile.check({pname: prior.value}, source=source, prefix=f"{key}.")
+        elif lo < plo or hi > phi:
+            raise BayeswlInputError(f"prior support leaves the physical range [{plo:g}, {phi:g})",
+                                    source=source, key=f"{key}.{k}", value=raw)
+        priors[pname] = prior
+    if "position" in priors and ({"x", "y"} & set(priors)):
+        raise BayeswlInputError("give either position or x and y", source=source,
+                                key=f"{key}.position")
+    covered = set(priors) | ({"x", "y"} if "position" in priors else set())
+    covered |= {"c200"} if rule else set()
+    missing = [p for p in profile.params if p not in covered]
+    if missing:
+        raise BayeswlInputError("missing prior", source=source, key=f"{key}.{missing[0]}")
+    return ModelHalo(name=name, profile=profile.name, priors=priors, concentration_rule=rule)
+
+
+def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> ModelConfig:
+    """Validate a model mapping (see ``models/nfw_main_sub.yaml``)."""
+    data = _require_mapping(data, source=source, key="")
+    allowed = {"name", "halos", "statements", "likelihood", "sampler", "z_lens", "cosmology",
+               "description"}
+    for k in data:
+        if k not in allowed:
+            raise BayeswlInputError("unknown key", source=source, key=k)
+    if "halos" not in data:
+        raise BayeswlInputError("missing key", source=source, key="halos")
+    halos_raw = _require_mapping(data["halos"], source=source, key="halos")
+    if not halos_raw:
+        raise BayeswlInputError("a model needs at least one halo", source=source, key="halos")
+    halos = tuple(parse_model_halo(n, s, source=source) for n, s in halos_raw.items())
+    known = {f"{h.name}.{p}" for h in halos for p in get_profile(h.profile).params}
+    raw_statements = data.get("statements") or []
+    if not isinstance(raw_statements, list):
+        raise BayeswlInputError("expected a list", source=source, key="statements",
+                                value=raw_statements)
+    statements = []
+    for i, s in enumerate(raw_statements):
+        st = Statement.parse(s, source=source, key=f"statements[{i}]")
+        for side in (st.left, st.right):
+            if side not in known:
+                raise BayeswlInputError("unknown parameter in statement", source=source,
+                                        key=f"statements[{i}]", value=side)
+        statements.append(st)
+    z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
+    try:
+        make_cosmology(data.get("cosmology"))
+    except BayeswlInputError as exc:
+        raise BayeswlInputError(str(exc), source=source) from None
+    likelihood = _pydantic(LikelihoodSpec, data.get("likelihood"), source=source,
+                           prefix="likelihood")
+    sampler = _pydantic(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
+    return ModelConfig(name=str(data.get("name", Path(source).stem)), halos=halos,
+                       statements=tuple(statements), likelihood=likelihood, sampler=sampler,
+                       z_lens=z_lens, cosmology=data.get("cosmology"), source=source,
+                       text=text or yaml.safe_dump(data, sort_keys=False))
+
+
+def load_model(path: str | Path) -> ModelConfig:
+    p = Path(path)
+    data = read_yaml(p)
+    return model_from_dict(data, source=str(p), text=p.read_text())

@@ -1,0 +1,110 @@
+"""The profile interface and the registry by name.
+
+A profile is a stateless class: its parameter names, their units and default bounds are class
+attributes, and :meth:`HaloProfile.kappa_gamma` evaluates κ and the complex shear γ for a batch
+of K parameter sets at N positions at once, returning arrays of shape (K, N).
+
+Conventions (``docs/conventions.md``): positions in arcsec on the tangent plane (x right, y up),
+position angles in degrees counter-clockwise from +x, masses M200c in M_sun, ellipticities χ-type.
+κ and γ are for a source at infinite distance scaled by β = D_ls/D_s per galaxy.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import ClassVar
+
+import numpy as np
+
+from ..cosmology import LensGeometry
+from ..errors import BayeswlInputError
+
+#: Positions closer than this to a halo centre [arcsec] are moved out to it, so that singular
+#: profiles (SIS/SIE κ ∝ 1/θ) stay finite when a trial centre lands on a galaxy.
+R_MIN_ARCSEC = 1e-4
+
+_REGISTRY: dict[str, type[HaloProfile]] = {}
+
+
+class HaloProfile(ABC):
+    """One parametric halo profile."""
+
+    #: Registry name used in YAML (``profile: nfw``).
+    name: ClassVar[str]
+    #: Parameter names in the order the sampler sees them.
+    params: ClassVar[tuple[str, ...]]
+    #: Unit of each parameter, as an astropy unit string ("" = dimensionless).
+    units: ClassVar[dict[str, str]]
+    #: Physical bounds (inclusive lower, exclusive upper) each parameter must respect.
+    bounds: ClassVar[dict[str, tuple[float, float]]]
+
+    @abstractmethod
+    def kappa_gamma(self, x: np.ndarray, y: np.ndarray, beta: np.ndarray | float,
+                    geometry: LensGeometry,
+                    params: Mapping[str, np.ndarray | float]) -> tuple[np.ndarray, np.ndarray]:
+        """κ (real) and γ = γ1 + iγ2 (complex), shape (K, N), for K parameter sets.
+
+        ``x``, ``y``: galaxy positions [arcsec], shape (N,). ``beta``: D_ls/D_s, scalar or (N,).
+        ``params``: a mapping with one array of shape (K,) (or a scalar) per name in
+        :attr:`params`.
+        """
+
+    @classmethod
+    def check(cls, values: dict[str, float], *, source: str | None = None,
+              prefix: str = "") -> None:
+        """Raise :class:`BayeswlInputError` if a value is outside the profile's bounds."""
+        for p in cls.params:
+            if p not in values:
+                continue
+            lo, hi = cls.bounds[p]
+            v = values[p]
+            if not (lo <= v < hi):
+                raise BayeswlInputError(f"must lie in [{lo:g}, {hi:g}) {cls.units[p]}".rstrip(),
+                                        source=source, key=f"{prefix}{p}", value=v)
+
+
+def register(cls: type[HaloProfile]) -> type[HaloProfile]:
+    """Class decorator: make a profile available by its :attr:`~HaloProfile.name`."""
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def get_profile(name: str) -> HaloProfile:
+    """An instance of the profile registered as ``name``."""
+    try:
+        return _REGISTRY[name]()
+    except KeyError:
+        raise BayeswlInputError(f"unknown profile; registered: {', '.join(sorted(_REGISTRY))}",
+                                key="profile", value=name) from None
+
+
+def available_profiles() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def batch_params(params: dict[str, np.ndarray | float], names: tuple[str, ...]) -> list[np.ndarray]:
+    """Parameter arrays as column vectors of shape (K, 1), broadcastable against (N,)."""
+    return [np.asarray(params[n], dtype=float).reshape(-1, 1) for n in names]
+
+
+def offsets(x: np.ndarray, y: np.ndarray, x0: np.ndarray, y0: np.ndarray):
+    """dx, dy (K, N) and the radius clipped at :data:`R_MIN_ARCSEC`."""
+    dx = np.asarray(x)[None, :] - x0
+    dy = np.asarray(y)[None, :] - y0
+    r = np.maximum(np.hypot(dx, dy), R_MIN_ARCSEC)
+    return dx, dy, r
+
+
+def rotate(dx: np.ndarray, dy: np.ndarray, angle_deg: np.ndarray):
+    """Coordinates along (x') and across (y') an axis at ``angle_deg`` from +x."""
+    t = np.deg2rad(angle_deg)
+    ct, st = np.cos(t), np.sin(t)
+    return dx * ct + dy * st, -dx * st + dy * ct
+
+
+def tangential_to_complex(gamma_t: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                          r: np.ndarray) -> np.ndarray:
+    """γ = −γ_t e^{2iφ} for a circularly symmetric lens, φ the position angle of the galaxy."""
+    e2phi = (dx + 1j * dy) ** 2 / r**2
+    return -gamma_t * e2phi

@@ -1,0 +1,107 @@
+"""Spherical NFW halo: Wright & Brainerd (2000) convergence and shear, exact at all radii.
+
+With X = θ/θ_s, θ_s = r_s/D_l, r_s = r200c/c200 and κ_s = δ_c ρ_c r_s / Σ_crit:
+
+* κ(X) = 2 κ_s f(X),         f(X) = (1 − F(X)) / (X² − 1)
+* κ̄(<X) = 4 κ_s h(X) / X²,   h(X) = F(X) + ln(X/2)
+* γ_t = κ̄ − κ
+
+with F(X) = arccosh(1/X)/√(1−X²) (X < 1), 1 (X = 1), arccos(1/X)/√(X²−1) (X > 1), and
+δ_c = (200/3) c³ / [ln(1+c) − c/(1+c)]. Near X = 1, f and F use Taylor series (|X−1| < 1e-2,
+error < 1e-11) to avoid the 0/0 of the closed forms.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cosmology import LensGeometry
+from .base import HaloProfile, batch_params, offsets, register, tangential_to_complex
+
+_SERIES_BAND = 1e-2
+_F_SERIES = (1.0, -2.0 / 3.0, 7.0 / 15.0, -12.0 / 35.0, 83.0 / 315.0, -146.0 / 693.0)
+_f_SERIES = (1.0 / 3.0, -2.0 / 5.0, 13.0 / 35.0, -20.0 / 63.0, 61.0 / 231.0)
+
+
+def _poly(t: np.ndarray, coeffs: tuple[float, ...]) -> np.ndarray:
+    out = np.zeros_like(t)
+    for a in reversed(coeffs):
+        out = out * t + a
+    return out
+
+
+def nfw_F(x: np.ndarray) -> np.ndarray:
+    """F(X) of the module docstring (dimensionless), analytic through X = 1."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inner = np.arccosh(1.0 / np.minimum(x, 1.0)) / np.sqrt(1.0 - np.minimum(x, 1.0) ** 2)
+        outer = np.arccos(1.0 / np.maximum(x, 1.0)) / np.sqrt(np.maximum(x, 1.0) ** 2 - 1.0)
+        out = np.where(x < 1.0, inner, outer)
+    t = x - 1.0
+    return np.where(np.abs(t) < _SERIES_BAND, _poly(t, _F_SERIES), out)
+
+
+def nfw_f(x: np.ndarray) -> np.ndarray:
+    """f(X) = Σ(X) / (2 κ_s Σ_crit): the dimensionless NFW surface density."""
+    x = np.asarray(x, dtype=float)
+    t = x - 1.0
+    near = np.abs(t) < _SERIES_BAND
+    with np.errstate(invalid="ignore", divide="ignore"):
+        closed = (1.0 - nfw_F(x)) / (x * x - 1.0)
+    return np.where(near, _poly(t, _f_SERIES), closed)
+
+
+def nfw_h(x: np.ndarray) -> np.ndarray:
+    """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X²."""
+    x = np.asarray(x, dtype=float)
+    return nfw_F(x) + np.log(x / 2.0)
+
+
+def nfw_potential_dimless(x: np.ndarray) -> np.ndarray:
+    """g(X) with ψ = 4 κ_s θ_s² g(X): ln²(X/2) − arccosh²(1/X) (X<1), + arccos²(1/X) (X≥1)."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        inner = -np.arccosh(1.0 / np.minimum(x, 1.0)) ** 2
+        outer = np.arccos(1.0 / np.maximum(x, 1.0)) ** 2
+    return np.log(x / 2.0) ** 2 + np.where(x < 1.0, inner, outer)
+
+
+def nfw_scales(m200: np.ndarray, c200: np.ndarray, geometry: LensGeometry):
+    """θ_s [arcsec] and κ_s (β = 1) of NFW halos; massless or c ≤ 0 halos get κ_s = 0."""
+    m200 = np.asarray(m200, dtype=float)
+    c200 = np.asarray(c200, dtype=float)
+    good = (m200 > 0) & (c200 > 0)
+    m = np.where(good, m200, 1.0)
+    cc = np.where(good, c200, 1.0)
+    r_s = geometry.r200(m) / cc
+    delta_c = (200.0 / 3.0) * cc**3 / (np.log1p(cc) - cc / (1.0 + cc))
+    kappa_s = np.where(good, delta_c * geometry.rho_crit * r_s / geometry.sigma_crit_inf, 0.0)
+    return r_s * geometry.mpc_to_arcsec, kappa_s
+
+
+@register
+class NFW(HaloProfile):
+    """Spherical Navarro–Frenk–White halo of mass M200c and concentration c200."""
+
+    name = "nfw"
+    params = ("x", "y", "m200", "c200")
+    units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": ""}
+    bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf),
+              "c200": (1e-3, 1e3)}
+
+    def kappa_gamma(self, x, y, beta, geometry, params):
+        x0, y0, m200, c200 = batch_params(params, self.params)
+        theta_s, kappa_s = nfw_scales(m200, c200, geometry)
+        dx, dy, r = offsets(x, y, x0, y0)
+        X = r / theta_s
+        f = nfw_f(X)
+        kappa = 2.0 * kappa_s * f * beta
+        gamma_t = kappa_s * (4.0 * nfw_h(X) / X**2 - 2.0 * f) * beta
+        return kappa, tangential_to_complex(gamma_t, dx, dy, r)
+
+    def potential(self, x, y, beta, geometry, params):
+        """Lensing potential ψ [arcsec²], shape (K, N)."""
+        x0, y0, m200, c200 = batch_params(params, self.params)
+        theta_s, kappa_s = nfw_scales(m200, c200, geometry)
+        _, _, r = offsets(x, y, x0, y0)
+        return 4.0 * kappa_s * theta_s**2 * nfw_potential_dimless(r / theta_s) * beta

@@ -1,0 +1,61 @@
+"""Pseudo-elliptical NFW (Golse & Kneib 2002), as Lenstool and the paper use.
+
+The potential is that of the spherical NFW evaluated at the elliptical radius
+``r_ε² = (1 − ε) x′² + (1 + ε) y′²`` (x′ along the major axis, at ``angle`` degrees from +x), ε the
+χ-type ellipticity of the *potential*. With ψ′(r) = r κ̄(r) and ψ″(r) = 2κ(r) − κ̄(r) of the
+spherical halo, the chain rule gives, for A = 1 − ε and B = 1 + ε,
+
+* ψ_x′x′ = 2κ A²x′²/r² + κ̄ (A − 2A²x′²/r²)
+* ψ_y′y′ = 2κ B²y′²/r² + κ̄ (B − 2B²y′²/r²)
+* ψ_x′y′ = 2(κ − κ̄) A B x′ y′ / r²
+
+and κ = (ψ_x′x′ + ψ_y′y′)/2, γ′ = (ψ_x′x′ − ψ_y′y′)/2 + i ψ_x′y′, rotated back by e^{2i·angle}.
+The surface density is more elliptical than the potential (``docs/profiles.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import HaloProfile, batch_params, offsets, register, rotate
+from .nfw import nfw_f, nfw_h, nfw_potential_dimless, nfw_scales
+
+
+@register
+class PseudoEllipticalNFW(HaloProfile):
+    """NFW with an elliptical potential of ellipticity ``ellipticity`` at ``angle`` degrees."""
+
+    name = "pe_nfw"
+    params = ("x", "y", "m200", "c200", "ellipticity", "angle")
+    units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": "", "ellipticity": "",
+             "angle": "deg"}
+    bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf),
+              "c200": (1e-3, 1e3), "ellipticity": (0.0, 1.0), "angle": (-360.0, 360.0)}
+
+    def kappa_gamma(self, x, y, beta, geometry, params):
+        x0, y0, m200, c200, eps, angle = batch_params(params, self.params)
+        theta_s, kappa_s = nfw_scales(m200, c200, geometry)
+        dx, dy, _ = offsets(x, y, x0, y0)
+        xp, yp = rotate(dx, dy, angle)
+        a, b = 1.0 - eps, 1.0 + eps
+        r2 = np.maximum(a * xp**2 + b * yp**2, 1e-8)
+        X = np.sqrt(r2) / theta_s
+        f = nfw_f(X)
+        k = 2.0 * kappa_s * f
+        kbar = 4.0 * kappa_s * nfw_h(X) / X**2
+        ax2, by2, axy = a * a * xp**2 / r2, b * b * yp**2 / r2, a * b * xp * yp / r2
+        psi_xx = 2.0 * k * ax2 + kbar * (a - 2.0 * ax2)
+        psi_yy = 2.0 * k * by2 + kbar * (b - 2.0 * by2)
+        psi_xy = 2.0 * (k - kbar) * axy
+        kappa = 0.5 * (psi_xx + psi_yy) * beta
+        gamma_rot = (0.5 * (psi_xx - psi_yy) + 1j * psi_xy) * beta
+        return kappa, gamma_rot * np.exp(2j * np.deg2rad(angle))
+
+    def potential(self, x, y, beta, geometry, params):
+        """Lensing potential ψ [arcsec²], shape (K, N)."""
+        x0, y0, m200, c200, eps, angle = batch_params(params, self.params)
+        theta_s, kappa_s = nfw_scales(m200, c200, geometry)
+        dx, dy, _ = offsets(x, y, x0, y0)
+        xp, yp = rotate(dx, dy, angle)
+        r = np.sqrt(np.maximum((1.0 - eps) * xp**2 + (1.0 + eps) * yp**2, 1e-8))
+        return 4.0 * kappa_s * theta_s**2 * nfw_potential_dimless(r / theta_s) * beta

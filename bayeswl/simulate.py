@@ -1,0 +1,163 @@
+"""Simulated HST-like shear catalogues of known clusters (the paper's Section 3.1).
+
+Realisation ``k`` of a field with seed ``s`` draws from ``SeedSequence(s, spawn_key=(k,))``, with one
+child stream per ingredient (positions, redshifts, shapes, bias, noise, members), so realisation k
+alone equals realisation k of a batch, and switching one contaminant on leaves the others' draws
+unchanged. Decisions beyond CONVENTIONS (``docs/simulation.md``): a galaxy whose *observed* shape
+reaches |e| ≥ 1 (possible only through bias and pixel noise) has its pixel noise redrawn; cluster
+members follow the projected *spherical* NFW of the first halo (its M200 and c200).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+from astropy.table import Table
+from scipy import stats
+
+from . import __version__
+from .config import FieldConfig
+from .cosmology import LensGeometry, make_cosmology
+from .lensing import Halo, lens_shape, total_kappa_gamma
+from .profiles import get_profile
+from .profiles.nfw import nfw_h, nfw_scales
+
+#: p(z) ∝ z² exp[−(z/z*)^1.5] is a generalised gamma with a = 2, c = 1.5; its median is
+#: 1.412 z* (CONVENTIONS: the paper's "1.1412" is a typo).
+SMAIL_A, SMAIL_C = 2.0, 1.5
+SMAIL_MEDIAN_OVER_ZSTAR = float(stats.gengamma(SMAIL_A, SMAIL_C).median())
+_STREAMS = ("positions", "redshifts", "shapes", "bias", "noise", "members")
+
+
+def smail_distribution(z_med: float) -> stats.rv_continuous:
+    """The frozen scipy distribution of p(z) ∝ z² exp[−(z/z*)^1.5] with median ``z_med``."""
+    return stats.gengamma(SMAIL_A, SMAIL_C, scale=z_med / SMAIL_MEDIAN_OVER_ZSTAR)
+
+
+def realisation_rngs(seed: int, realisation: int) -> dict[str, np.random.Generator]:
+    """One independent generator per ingredient of realisation ``realisation``."""
+    root = np.random.SeedSequence(seed, spawn_key=(realisation,))
+    return {name: np.random.default_rng(child) for name, child in zip(_STREAMS,
+                                                                      root.spawn(len(_STREAMS)))}
+
+
+def draw_intrinsic(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
+    """χ ellipticities with each component ~ N(0, σ); draws with |e| ≥ 1 are redrawn."""
+    e = sigma * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+    bad = np.abs(e) >= 1
+    while bad.any():
+        e[bad] = sigma * (rng.standard_normal(bad.sum()) + 1j * rng.standard_normal(bad.sum()))
+        bad = np.abs(e) >= 1
+    return e
+
+
+def draw_spin2(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
+    """A ~ N(0, σ), ψ ~ U(0, π): the spin-2 offset A e^{2iψ} (bias, pixel noise), shape (n,)."""
+    amp = sigma * rng.standard_normal(n)
+    psi = rng.uniform(0.0, np.pi, n)
+    return amp * np.exp(2j * psi)
+
+
+def truth_halos(field: FieldConfig) -> list[Halo]:
+    return [Halo(get_profile(spec["profile"]),
+                 {k: v for k, v in spec.items() if k != "profile"})
+            for spec in field.truth().values()]
+
+
+def sample_members(rng: np.random.Generator, n: int, field: FieldConfig,
+                   geometry: LensGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of ``n`` members following the projected NFW of the first halo, in the field."""
+    main = next(iter(field.truth().values()))
+    half = field.galaxies.field_size / 2.0
+    x0, y0 = main["x"], main["y"]
+    c200 = main.get("c200", float(geometry.concentration(main["m200"])))
+    theta_s, _ = nfw_scales(main["m200"], c200, geometry)
+    r_max = np.hypot(half + abs(x0), half + abs(y0))
+    grid = np.concatenate([[0.0], np.geomspace(1e-6, r_max / theta_s, 4000)])
+    cdf = np.concatenate([[0.0], nfw_h(grid[1:])])  # projected mass ∝ h(X), h(0) = 0
+    cdf /= cdf[-1]
+    xs, ys = np.empty(0), np.empty(0)
+    while xs.size < n:
+        m = 2 * (n - xs.size) + 16
+        r = theta_s * np.interp(rng.uniform(size=m), cdf, grid)
+        t = rng.uniform(0.0, 2.0 * np.pi, m)
+        px, py = x0 + r * np.cos(t), y0 + r * np.sin(t)
+        keep = (np.abs(px) <= half) & (np.abs(py) <= half)
+        xs, ys = np.concatenate([xs, px[keep]]), np.concatenate([ys, py[keep]])
+    return xs[:n], ys[:n]
+
+
+@dataclass(frozen=True)
+class Simulator:
+    """Simulates realisations of one field."""
+
+    field: FieldConfig
+
+    @property
+    def geometry(self) -> LensGeometry:
+        return LensGeometry(self.field.z_lens, make_cosmology(self.field.cosmology))
+
+    def realisation(self, k: int = 0, *, seed: int | None = None) -> Table:
+        """The catalogue of realisation ``k`` (the field's seed unless ``seed`` is given)."""
+        f = self.field
+        seed = f.seed if seed is None else int(seed)
+        rng = realisation_rngs(seed, k)
+        geo = self.geometry
+        gal, con = f.galaxies, f.contaminants
+        half = gal.field_size / 2.0
+
+        n_bg = int(rng["positions"].poisson(gal.n_expected)) if gal.poisson else int(
+            round(gal.n_expected))
+        x = rng["positions"].uniform(-half, half, n_bg)
+        y = rng["positions"].uniform(-half, half, n_bg)
+        if gal.redshift.kind == "fixed":
+            z = np.full(n_bg, gal.redshift.z)
+        else:
+            z = smail_distribution(gal.redshift.z_med).rvs(size=n_bg,
+                                                           random_state=rng["redshifts"])
+        n_mem = int(round(con.member_fraction * n_bg))
+        if n_mem:
+            mx, my = sample_members(rng["members"], n_mem, f, geo)
+            x, y = np.concatenate([x, mx]), np.concatenate([y, my])
+            z = np.concatenate([z, np.full(n_mem, f.z_lens)])
+        member = np.arange(x.size) >= n_bg
+        beta = geo.beta(z)
+
+        kappa, gamma = total_kappa_gamma(truth_halos(f), x, y, beta, geo)
+        kappa, gamma = kappa[0], gamma[0]
+        e_int = draw_intrinsic(rng["shapes"], x.size, gal.sigma_int)
+        e_img = lens_shape(e_int, gamma, 1.0 - kappa)
+        bias = draw_spin2(rng["bias"], 1, con.shape_bias)[0]
+        e_obs = e_img + bias + draw_spin2(rng["noise"], x.size, con.pixel_noise)
+        bad = np.abs(e_obs) >= 1
+        for _ in range(100):
+            if not bad.any():
+                break
+            e_obs[bad] = e_img[bad] + bias + draw_spin2(rng["noise"], bad.sum(), con.pixel_noise)
+            bad = np.abs(e_obs) >= 1
+        else:
+            raise RuntimeError("shape bias pushes image shapes past |e| = 1; lower shape_bias")
+
+        g = gamma / (1.0 - kappa)
+        table = Table({
+            "x": x, "y": y, "z": z, "e1": e_obs.real, "e2": e_obs.imag,
+            "e1_int": e_int.real, "e2_int": e_int.imag, "kappa": kappa, "g1": g.real,
+            "g2": g.imag, "member": member,
+        })
+        for col, unit in (("x", "arcsec"), ("y", "arcsec")):
+            table[col].unit = unit
+        table.meta.update({
+            "field": f.name, "seed": seed, "realisation": int(k), "z_lens": f.z_lens,
+            "n_background": n_bg, "n_members": n_mem,
+            "shape_bias": [float(bias.real), float(bias.imag)],
+            "truth": f.truth(), "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),
+            "bayeswl_version": __version__,
+        })
+        return table
+
+
+def simulate(field: FieldConfig, realisation: int = 0, *, seed: int | None = None) -> Table:
+    """Convenience: :meth:`Simulator.realisation` of ``field``."""
+    return Simulator(field).realisation(realisation, seed=seed)
