@@ -51,8 +51,9 @@ def write_catalogue(table: Table, path: str | Path) -> Path:
             hdus.append(fits.BinTableHDU(Table({"yaml": [meta]}), name="META"))
             hdus.writeto(tmp, overwrite=True)
         else:
-            raise BayeswlInputError("unknown catalogue format; use .h5 or .fits", key="--out",
-                                    value=str(path))
+            raise BayeswlInputError(
+                "unknown catalogue format; use .h5 or .fits", key="--out", value=str(path)
+            )
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -93,13 +94,21 @@ def validate_catalogue(table: Table, *, source: str) -> None:
         bad = ~np.isfinite(np.asarray(table[col], dtype=float))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise BayeswlInputError(f"{bad.sum()} non-finite value(s), first at row {i}",
-                                    source=source, key=col, value=float(table[col][i]))
+            raise BayeswlInputError(
+                f"{bad.sum()} non-finite value(s), first at row {i}",
+                source=source,
+                key=col,
+                value=float(table[col][i]),
+            )
     e = np.hypot(np.asarray(table["e1"], float), np.asarray(table["e2"], float))
     if np.any(e >= 1):
         i = int(np.flatnonzero(e >= 1)[0])
-        raise BayeswlInputError(f"{(e >= 1).sum()} shape(s) with |e| >= 1, first at row {i}",
-                                source=source, key="e1,e2", value=float(e[i]))
+        raise BayeswlInputError(
+            f"{(e >= 1).sum()} shape(s) with |e| >= 1, first at row {i}",
+            source=source,
+            key="e1,e2",
+            value=float(e[i]),
+        )
 
 
 def file_sha256(path: str | Path) -> str:

@@ -30,6 +30,7 @@ class _Strict(BaseModel):
 # reading
 # --------------------------------------------------------------------------------------------
 
+
 def read_yaml(path: str | Path) -> dict:
     """A YAML mapping from ``path``; a missing file, bad syntax or non-mapping is one error line."""
     p = Path(path)
@@ -49,8 +50,9 @@ def parse_yaml_text(text: str, *, source: str) -> dict:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise BayeswlInputError(f"malformed YAML: {where}{problem}", source=source) from None
     if not isinstance(data, dict):
-        raise BayeswlInputError("expected a YAML mapping at the top level", source=source,
-                                value=type(data).__name__)
+        raise BayeswlInputError(
+            "expected a YAML mapping at the top level", source=source, value=type(data).__name__
+        )
     return data
 
 
@@ -63,21 +65,29 @@ def _pydantic(cls: type[BaseModel], data: Any, *, source: str, prefix: str):
         msg = err["msg"].replace("Value error, ", "")
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
-        raise BayeswlInputError(msg, source=source, key=loc,
-                                value=err.get("input") if err["type"] != "missing" else None
-                                ) from None
+        raise BayeswlInputError(
+            msg,
+            source=source,
+            key=loc,
+            value=err.get("input") if err["type"] != "missing" else None,
+        ) from None
 
 
 def _require_mapping(data: Any, *, source: str, key: str) -> dict:
     if not isinstance(data, dict):
-        raise BayeswlInputError("expected a mapping", source=source, key=key,
-                                value=data if data is None else type(data).__name__)
+        raise BayeswlInputError(
+            "expected a mapping",
+            source=source,
+            key=key,
+            value=data if data is None else type(data).__name__,
+        )
     return data
 
 
 # --------------------------------------------------------------------------------------------
 # fields
 # --------------------------------------------------------------------------------------------
+
 
 class RedshiftSpec(_Strict):
     """Source redshifts: one value (``fixed``) or the p(z) ∝ z² exp[−(z/z*)^1.5] (``smail``)."""
@@ -160,8 +170,9 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
     try:
         profile = get_profile(spec["profile"])
     except BayeswlInputError:
-        raise BayeswlInputError("unknown profile", source=source, key=f"{key}.profile",
-                                value=spec["profile"]) from None
+        raise BayeswlInputError(
+            "unknown profile", source=source, key=f"{key}.profile", value=spec["profile"]
+        ) from None
     values: dict[str, float] = {}
     rule = None
     for k, raw in spec.items():
@@ -169,9 +180,12 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
             continue
         pname = _PARAM_UNITS_ALIAS.get(k, k)
         if pname not in profile.params:
-            raise BayeswlInputError(f"unknown parameter for profile {profile.name} "
-                                    f"(has {', '.join(profile.params)})", source=source,
-                                    key=f"{key}.{k}", value=raw)
+            raise BayeswlInputError(
+                f"unknown parameter for profile {profile.name} (has {', '.join(profile.params)})",
+                source=source,
+                key=f"{key}.{k}",
+                value=raw,
+            )
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue
@@ -180,8 +194,9 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
     if needed:
         raise BayeswlInputError("missing key", source=source, key=f"{key}.{needed[0]}")
     if values["m200"] <= 0:
-        raise BayeswlInputError("mass must be positive", source=source, key=f"{key}.m200",
-                                value=values["m200"])
+        raise BayeswlInputError(
+            "mass must be positive", source=source, key=f"{key}.m200", value=spec["m200"]
+        )
     profile.check(values, source=source, prefix=f"{key}.")
     return HaloSpec(name=name, profile=profile.name, values=values, concentration_rule=rule)
 
@@ -198,8 +213,9 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
             raise BayeswlInputError("missing key", source=source, key=k)
     seed = data["seed"]
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise BayeswlInputError("seed must be a non-negative integer", source=source, key="seed",
-                                value=seed)
+        raise BayeswlInputError(
+            "seed must be a non-negative integer", source=source, key="seed", value=seed
+        )
     z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
     if not 0 < z_lens < 10:
         raise BayeswlInputError("must lie in (0, 10)", source=source, key="z_lens", value=z_lens)
@@ -213,13 +229,26 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
     halos = tuple(parse_field_halo(n, s, source=source) for n, s in halos_raw.items())
     galaxies = _pydantic(GalaxySpec, data.get("galaxies"), source=source, prefix="galaxies")
     if galaxies.n_expected < 1:
-        raise BayeswlInputError("the field has no galaxies (density × area < 1)", source=source,
-                                key="galaxies.density", value=galaxies.density)
-    contaminants = _pydantic(ContaminantSpec, data.get("contaminants"), source=source,
-                             prefix="contaminants")
-    return FieldConfig(name=str(data.get("name", Path(source).stem)), seed=seed, z_lens=z_lens,
-                       cosmology=data.get("cosmology"), halos=halos, galaxies=galaxies,
-                       contaminants=contaminants, source=source, raw=data)
+        raise BayeswlInputError(
+            "the field has no galaxies (density × area < 1)",
+            source=source,
+            key="galaxies.density",
+            value=galaxies.density,
+        )
+    contaminants = _pydantic(
+        ContaminantSpec, data.get("contaminants"), source=source, prefix="contaminants"
+    )
+    return FieldConfig(
+        name=str(data.get("name", Path(source).stem)),
+        seed=seed,
+        z_lens=z_lens,
+        cosmology=data.get("cosmology"),
+        halos=halos,
+        galaxies=galaxies,
+        contaminants=contaminants,
+        source=source,
+        raw=data,
+    )
 
 
 def load_field(path: str | Path) -> FieldConfig:
@@ -229,6 +258,7 @@ def load_field(path: str | Path) -> FieldConfig:
 # --------------------------------------------------------------------------------------------
 # models
 # --------------------------------------------------------------------------------------------
+
 
 class LikelihoodSpec(_Strict):
     sigma_int: float = Field(0.3, gt=0, lt=1)
@@ -296,8 +326,9 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
     try:
         profile = get_profile(spec["profile"])
     except BayeswlInputError:
-        raise BayeswlInputError("unknown profile", source=source, key=f"{key}.profile",
-                                value=spec["profile"]) from None
+        raise BayeswlInputError(
+            "unknown profile", source=source, key=f"{key}.profile", value=spec["profile"]
+        ) from None
     priors: dict[str, Prior] = {}
     rule = None
     for k, raw in spec.items():
@@ -306,15 +337,22 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
         if k == "position":
             prior = parse_prior(raw, key=f"{key}.position", source=source)
             if not isinstance(prior, Circle):
-                raise BayeswlInputError("position takes a joint prior: circle(x0, y0, radius)",
-                                        source=source, key=f"{key}.position", value=raw)
+                raise BayeswlInputError(
+                    "position takes a joint prior: circle(x0, y0, radius)",
+                    source=source,
+                    key=f"{key}.position",
+                    value=raw,
+                )
             priors["position"] = prior
             continue
         pname = _PARAM_UNITS_ALIAS.get(k, k)
         if pname not in profile.params:
-            raise BayeswlInputError(f"unknown parameter for profile {profile.name} "
-                                    f"(has {', '.join(profile.params)})", source=source,
-                                    key=f"{key}.{k}", value=raw)
+            raise BayeswlInputError(
+                f"unknown parameter for profile {profile.name} (has {', '.join(profile.params)})",
+                source=source,
+                key=f"{key}.{k}",
+                value=raw,
+            )
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue
@@ -324,12 +362,17 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
         if isinstance(prior, Fixed):
             profile.check({pname: prior.value}, source=source, prefix=f"{key}.")
         elif lo < plo or hi > phi:
-            raise BayeswlInputError(f"prior support leaves the physical range [{plo:g}, {phi:g})",
-                                    source=source, key=f"{key}.{k}", value=raw)
+            raise BayeswlInputError(
+                f"prior support leaves the physical range [{plo:g}, {phi:g})",
+                source=source,
+                key=f"{key}.{k}",
+                value=raw,
+            )
         priors[pname] = prior
     if "position" in priors and ({"x", "y"} & set(priors)):
-        raise BayeswlInputError("give either position or x and y", source=source,
-                                key=f"{key}.position")
+        raise BayeswlInputError(
+            "give either position or x and y", source=source, key=f"{key}.position"
+        )
     covered = set(priors) | ({"x", "y"} if "position" in priors else set())
     covered |= {"c200"} if rule else set()
     missing = [p for p in profile.params if p not in covered]
@@ -341,8 +384,16 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
 def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> ModelConfig:
     """Validate a model mapping (see ``models/nfw_main_sub.yaml``)."""
     data = _require_mapping(data, source=source, key="")
-    allowed = {"name", "halos", "statements", "likelihood", "sampler", "z_lens", "cosmology",
-               "description"}
+    allowed = {
+        "name",
+        "halos",
+        "statements",
+        "likelihood",
+        "sampler",
+        "z_lens",
+        "cosmology",
+        "description",
+    }
     for k in data:
         if k not in allowed:
             raise BayeswlInputError("unknown key", source=source, key=k)
@@ -355,28 +406,41 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
     known = {f"{h.name}.{p}" for h in halos for p in get_profile(h.profile).params}
     raw_statements = data.get("statements") or []
     if not isinstance(raw_statements, list):
-        raise BayeswlInputError("expected a list", source=source, key="statements",
-                                value=raw_statements)
+        raise BayeswlInputError(
+            "expected a list", source=source, key="statements", value=raw_statements
+        )
     statements = []
     for i, s in enumerate(raw_statements):
         st = Statement.parse(s, source=source, key=f"statements[{i}]")
         for side in (st.left, st.right):
             if side not in known:
-                raise BayeswlInputError("unknown parameter in statement", source=source,
-                                        key=f"statements[{i}]", value=side)
+                raise BayeswlInputError(
+                    "unknown parameter in statement",
+                    source=source,
+                    key=f"statements[{i}]",
+                    value=side,
+                )
         statements.append(st)
     z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
     try:
         make_cosmology(data.get("cosmology"))
     except BayeswlInputError as exc:
         raise BayeswlInputError(str(exc), source=source) from None
-    likelihood = _pydantic(LikelihoodSpec, data.get("likelihood"), source=source,
-                           prefix="likelihood")
+    likelihood = _pydantic(
+        LikelihoodSpec, data.get("likelihood"), source=source, prefix="likelihood"
+    )
     sampler = _pydantic(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
-    return ModelConfig(name=str(data.get("name", Path(source).stem)), halos=halos,
-                       statements=tuple(statements), likelihood=likelihood, sampler=sampler,
-                       z_lens=z_lens, cosmology=data.get("cosmology"), source=source,
-                       text=text or yaml.safe_dump(data, sort_keys=False))
+    return ModelConfig(
+        name=str(data.get("name", Path(source).stem)),
+        halos=halos,
+        statements=tuple(statements),
+        likelihood=likelihood,
+        sampler=sampler,
+        z_lens=z_lens,
+        cosmology=data.get("cosmology"),
+        source=source,
+        text=text or yaml.safe_dump(data, sort_keys=False),
+    )
 
 
 def load_model(path: str | Path) -> ModelConfig:

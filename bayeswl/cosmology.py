@@ -38,18 +38,20 @@ def make_cosmology(spec: str | dict | None = None) -> apc.FLRW:
             return getattr(apc, spec)
         raise BayeswlInputError(
             f"unknown cosmology; known: {', '.join(apc.realizations.available)}",
-            key="cosmology", value=spec)
+            key="cosmology",
+            value=spec,
+        )
     spec = dict(spec)
     name = spec.pop("name", "FlatLambdaCDM")
     cls = getattr(apc, name, None)
     if not (isinstance(cls, type) and issubclass(cls, apc.FLRW)):
-        raise BayeswlInputError("unknown astropy cosmology class", key="cosmology.name",
-                                value=name)
+        raise BayeswlInputError("unknown astropy cosmology class", key="cosmology.name", value=name)
     try:
         return cls(**spec)
     except TypeError as exc:
-        raise BayeswlInputError(f"bad cosmology parameters: {exc}", key="cosmology",
-                                value=spec) from None
+        raise BayeswlInputError(
+            f"bad cosmology parameters: {exc}", key="cosmology", value=spec
+        ) from None
 
 
 def maccio08_concentration(m200: np.ndarray | float, h: float) -> np.ndarray:
@@ -103,8 +105,7 @@ class LensGeometry:
         behind = zs > self.z_lens
         if np.any(behind):
             d_s = self.cosmology.angular_diameter_distance(zs[behind]).to_value(u.Mpc)
-            d_ls = self.cosmology.angular_diameter_distance(self.z_lens, zs[behind]).to_value(
-                u.Mpc)
+            d_ls = self.cosmology.angular_diameter_distance(self.z_lens, zs[behind]).to_value(u.Mpc)
             out[behind] = d_ls / d_s
         return out if np.ndim(z_source) else out[0]
 

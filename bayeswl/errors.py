@@ -7,8 +7,14 @@ class BayeswlInputError(ValueError):
     The message is a single line that names the file, the key and the value.
     """
 
-    def __init__(self, message: str, *, source: str | None = None, key: str | None = None,
-                 value: object = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str | None = None,
+        key: str | None = None,
+        value: object = None,
+    ):
         parts = []
         if source:
             parts.append(str(source))

@@ -30,8 +30,13 @@ class Halo:
     params: Mapping[str, np.ndarray | float]
 
 
-def total_kappa_gamma(halos: Iterable[Halo], x: np.ndarray, y: np.ndarray,
-                      beta: np.ndarray | float, geometry: LensGeometry):
+def total_kappa_gamma(
+    halos: Iterable[Halo],
+    x: np.ndarray,
+    y: np.ndarray,
+    beta: np.ndarray | float,
+    geometry: LensGeometry,
+):
     """Σκ_i and Σγ_i of several halos, shape (K, N) (K = 1 for scalar parameters)."""
     kappa = 0.0
     gamma = 0.0
@@ -54,8 +59,9 @@ def _transform(e: np.ndarray, gamma: np.ndarray, one_minus_kappa, sign: float) -
     return num / den
 
 
-def lens_shape(e_source: np.ndarray, gamma: np.ndarray,
-               one_minus_kappa: np.ndarray | float = 1.0) -> np.ndarray:
+def lens_shape(
+    e_source: np.ndarray, gamma: np.ndarray, one_minus_kappa: np.ndarray | float = 1.0
+) -> np.ndarray:
     """Image-plane χ ellipticity of a source of χ ellipticity ``e_source``.
 
     Pass ``gamma = g`` (and the default ``one_minus_kappa = 1``) for the reduced-shear form, or
@@ -64,14 +70,16 @@ def lens_shape(e_source: np.ndarray, gamma: np.ndarray,
     return _transform(e_source, gamma, one_minus_kappa, +1.0)
 
 
-def delens_shape(e_image: np.ndarray, gamma: np.ndarray,
-                 one_minus_kappa: np.ndarray | float = 1.0) -> np.ndarray:
+def delens_shape(
+    e_image: np.ndarray, gamma: np.ndarray, one_minus_kappa: np.ndarray | float = 1.0
+) -> np.ndarray:
     """Exact inverse of :func:`lens_shape`: the source χ ellipticity of an observed shape."""
     return _transform(e_image, gamma, one_minus_kappa, -1.0)
 
 
-def tangential_cross(gamma: np.ndarray, x: np.ndarray, y: np.ndarray, x0: float = 0.0,
-                     y0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def tangential_cross(
+    gamma: np.ndarray, x: np.ndarray, y: np.ndarray, x0: float = 0.0, y0: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """γ_t = −(γ1 cos2φ + γ2 sin2φ), γ_× = −γ1 sin2φ + γ2 cos2φ about (x0, y0)."""
     phi = np.arctan2(np.asarray(y) - y0, np.asarray(x) - x0)
     c2, s2 = np.cos(2 * phi), np.sin(2 * phi)

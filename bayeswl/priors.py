@@ -146,13 +146,18 @@ class Circle(Prior):
 
 
 _KINDS: dict[str, tuple[type[Prior], int]] = {
-    "gaussian": (Gaussian, 2), "normal": (Gaussian, 2), "uniform": (Uniform, 2),
-    "log_uniform": (LogUniform, 2), "fixed": (Fixed, 1), "circle": (Circle, 3),
+    "gaussian": (Gaussian, 2),
+    "normal": (Gaussian, 2),
+    "uniform": (Uniform, 2),
+    "log_uniform": (LogUniform, 2),
+    "fixed": (Fixed, 1),
+    "circle": (Circle, 3),
 }
 
 
-def parse_prior(text: object, *, key: str = "", source: str | None = None,
-                scale: float = 1.0) -> Prior:
+def parse_prior(
+    text: object, *, key: str = "", source: str | None = None, scale: float = 1.0
+) -> Prior:
     """A prior from its YAML form, e.g. ``"uniform(0.5e14, 49e14)"``; a bare number is fixed.
 
     ``scale`` multiplies every argument (a unit conversion of the whole prior).
@@ -160,25 +165,33 @@ def parse_prior(text: object, *, key: str = "", source: str | None = None,
     if isinstance(text, int | float) and not isinstance(text, bool):
         return Fixed(float(text) * scale)
     if not isinstance(text, str) or not (m := _CALL.match(text)):
-        raise BayeswlInputError("expected a prior such as gaussian(mu, sigma), uniform(lo, hi), "
-                                "log_uniform(lo, hi), fixed(v) or circle(x0, y0, r)",
-                                source=source, key=key, value=text)
+        raise BayeswlInputError(
+            "expected a prior such as gaussian(mu, sigma), uniform(lo, hi), "
+            "log_uniform(lo, hi), fixed(v) or circle(x0, y0, r)",
+            source=source,
+            key=key,
+            value=text,
+        )
     kind, argtext = m.group(1), m.group(2)
     if kind not in _KINDS:
-        raise BayeswlInputError(f"unknown prior; known: {', '.join(sorted(_KINDS))}",
-                                source=source, key=key, value=text)
+        raise BayeswlInputError(
+            f"unknown prior; known: {', '.join(sorted(_KINDS))}", source=source, key=key, value=text
+        )
     cls, nargs = _KINDS[kind]
     try:
         args = [float(a) * scale for a in argtext.split(",")] if argtext else []
     except ValueError:
-        raise BayeswlInputError("prior arguments must be numbers", source=source, key=key,
-                                value=text) from None
+        raise BayeswlInputError(
+            "prior arguments must be numbers", source=source, key=key, value=text
+        ) from None
     if len(args) != nargs:
-        raise BayeswlInputError(f"{kind} takes {nargs} argument(s), got {len(args)}",
-                                source=source, key=key, value=text)
+        raise BayeswlInputError(
+            f"{kind} takes {nargs} argument(s), got {len(args)}", source=source, key=key, value=text
+        )
     if not all(np.isfinite(args)):
-        raise BayeswlInputError("prior arguments must be finite", source=source, key=key,
-                                value=text)
+        raise BayeswlInputError(
+            "prior arguments must be finite", source=source, key=key, value=text
+        )
     try:
         return cls(*args)
     except ValueError as exc:
@@ -201,8 +214,12 @@ class Statement:
     def parse(cls, text: str, *, source: str | None = None, key: str = "statements"):
         m = _STATEMENT.match(text) if isinstance(text, str) else None
         if not m:
-            raise BayeswlInputError("expected 'halo.param OP halo.param' with OP in > >= < <=",
-                                    source=source, key=key, value=text)
+            raise BayeswlInputError(
+                "expected 'halo.param OP halo.param' with OP in > >= < <=",
+                source=source,
+                key=key,
+                value=text,
+            )
         return cls(m.group(1), m.group(2), m.group(3))
 
     def holds(self, values: dict[str, np.ndarray]) -> np.ndarray:

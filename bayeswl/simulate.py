@@ -1,11 +1,12 @@
 """Simulated HST-like shear catalogues of known clusters (the paper's Section 3.1).
 
-Realisation ``k`` of a field with seed ``s`` draws from ``SeedSequence(s, spawn_key=(k,))``, with one
-child stream per ingredient (positions, redshifts, shapes, bias, noise, members), so realisation k
-alone equals realisation k of a batch, and switching one contaminant on leaves the others' draws
-unchanged. Decisions beyond CONVENTIONS (``docs/simulation.md``): a galaxy whose *observed* shape
-reaches |e| ≥ 1 (possible only through bias and pixel noise) has its pixel noise redrawn; cluster
-members follow the projected *spherical* NFW of the first halo (its M200 and c200).
+Realisation ``k`` of a field with seed ``s`` draws from ``SeedSequence(s, spawn_key=(k,))``,
+with one child stream per ingredient (positions, redshifts, shapes, bias, noise, members), so
+realisation k alone equals realisation k of a batch, and switching one contaminant on leaves
+the others' draws unchanged. Decisions beyond CONVENTIONS (``docs/simulation.md``): a galaxy
+whose *observed* shape reaches |e| >= 1 (possible only through bias and pixel noise) has its
+pixel noise redrawn; cluster members follow the projected *spherical* NFW of the first halo
+(its M200 and c200).
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ def smail_distribution(z_med: float) -> stats.rv_continuous:
 def realisation_rngs(seed: int, realisation: int) -> dict[str, np.random.Generator]:
     """One independent generator per ingredient of realisation ``realisation``."""
     root = np.random.SeedSequence(seed, spawn_key=(realisation,))
-    return {name: np.random.default_rng(child) for name, child in zip(_STREAMS,
-                                                                      root.spawn(len(_STREAMS)))}
+    return {
+        name: np.random.default_rng(child)
+        for name, child in zip(_STREAMS, root.spawn(len(_STREAMS)), strict=True)
+    }
 
 
 def draw_intrinsic(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
@@ -61,13 +64,15 @@ def draw_spin2(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
 
 
 def truth_halos(field: FieldConfig) -> list[Halo]:
-    return [Halo(get_profile(spec["profile"]),
-                 {k: v for k, v in spec.items() if k != "profile"})
-            for spec in field.truth().values()]
+    return [
+        Halo(get_profile(spec["profile"]), {k: v for k, v in spec.items() if k != "profile"})
+        for spec in field.truth().values()
+    ]
 
 
-def sample_members(rng: np.random.Generator, n: int, field: FieldConfig,
-                   geometry: LensGeometry) -> tuple[np.ndarray, np.ndarray]:
+def sample_members(
+    rng: np.random.Generator, n: int, field: FieldConfig, geometry: LensGeometry
+) -> tuple[np.ndarray, np.ndarray]:
     """Positions of ``n`` members following the projected NFW of the first halo, in the field."""
     main = next(iter(field.truth().values()))
     half = field.galaxies.field_size / 2.0
@@ -108,15 +113,17 @@ class Simulator:
         gal, con = f.galaxies, f.contaminants
         half = gal.field_size / 2.0
 
-        n_bg = int(rng["positions"].poisson(gal.n_expected)) if gal.poisson else int(
-            round(gal.n_expected))
+        n_bg = (
+            int(rng["positions"].poisson(gal.n_expected))
+            if gal.poisson
+            else int(round(gal.n_expected))
+        )
         x = rng["positions"].uniform(-half, half, n_bg)
         y = rng["positions"].uniform(-half, half, n_bg)
         if gal.redshift.kind == "fixed":
             z = np.full(n_bg, gal.redshift.z)
         else:
-            z = smail_distribution(gal.redshift.z_med).rvs(size=n_bg,
-                                                           random_state=rng["redshifts"])
+            z = smail_distribution(gal.redshift.z_med).rvs(size=n_bg, random_state=rng["redshifts"])
         n_mem = int(round(con.member_fraction * n_bg))
         if n_mem:
             mx, my = sample_members(rng["members"], n_mem, f, geo)
@@ -141,20 +148,37 @@ class Simulator:
             raise RuntimeError("shape bias pushes image shapes past |e| = 1; lower shape_bias")
 
         g = gamma / (1.0 - kappa)
-        table = Table({
-            "x": x, "y": y, "z": z, "e1": e_obs.real, "e2": e_obs.imag,
-            "e1_int": e_int.real, "e2_int": e_int.imag, "kappa": kappa, "g1": g.real,
-            "g2": g.imag, "member": member,
-        })
+        table = Table(
+            {
+                "x": x,
+                "y": y,
+                "z": z,
+                "e1": e_obs.real,
+                "e2": e_obs.imag,
+                "e1_int": e_int.real,
+                "e2_int": e_int.imag,
+                "kappa": kappa,
+                "g1": g.real,
+                "g2": g.imag,
+                "member": member,
+            }
+        )
         for col, unit in (("x", "arcsec"), ("y", "arcsec")):
             table[col].unit = unit
-        table.meta.update({
-            "field": f.name, "seed": seed, "realisation": int(k), "z_lens": f.z_lens,
-            "n_background": n_bg, "n_members": n_mem,
-            "shape_bias": [float(bias.real), float(bias.imag)],
-            "truth": f.truth(), "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),
-            "bayeswl_version": __version__,
-        })
+        table.meta.update(
+            {
+                "field": f.name,
+                "seed": seed,
+                "realisation": int(k),
+                "z_lens": f.z_lens,
+                "n_background": n_bg,
+                "n_members": n_mem,
+                "shape_bias": [float(bias.real), float(bias.imag)],
+                "truth": f.truth(),
+                "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),
+                "bayeswl_version": __version__,
+            }
+        )
         return table
 
 

@@ -13,12 +13,17 @@ import astropy.units as u
 from .errors import BayeswlInputError
 
 
-def to_value(value: object, unit: str, *, key: str | None = None,
-             source: str | None = None) -> float:
+def to_value(
+    value: object, unit: str, *, key: str | None = None, source: str | None = None
+) -> float:
     """``value`` as a float in ``unit`` ("" = dimensionless)."""
     if isinstance(value, bool) or value is None:
-        raise BayeswlInputError(f"expected a number in {unit or 'dimensionless units'}",
-                                source=source, key=key, value=value)
+        raise BayeswlInputError(
+            f"expected a number in {unit or 'dimensionless units'}",
+            source=source,
+            key=key,
+            value=value,
+        )
     if isinstance(value, int | float):
         out = float(value)
     elif isinstance(value, str) and _is_plain_number(value):
@@ -27,13 +32,21 @@ def to_value(value: object, unit: str, *, key: str | None = None,
         try:
             q = u.Quantity(value)
         except (TypeError, ValueError):
-            raise BayeswlInputError(f"not a number or a quantity in {unit or 'dimensionless'}",
-                                    source=source, key=key, value=value) from None
+            raise BayeswlInputError(
+                f"not a number or a quantity in {unit or 'dimensionless'}",
+                source=source,
+                key=key,
+                value=value,
+            ) from None
         try:
             out = float(q.to_value(u.Unit(unit) if unit else u.dimensionless_unscaled))
         except u.UnitConversionError:
-            raise BayeswlInputError(f"wrong unit, expected {unit or 'dimensionless'}",
-                                    source=source, key=key, value=value) from None
+            raise BayeswlInputError(
+                f"wrong unit, expected {unit or 'dimensionless'}",
+                source=source,
+                key=key,
+                value=value,
+            ) from None
     else:
         raise BayeswlInputError("expected a number", source=source, key=key, value=value)
     if not math.isfinite(out):

@@ -40,9 +40,14 @@ class HaloProfile(ABC):
     bounds: ClassVar[dict[str, tuple[float, float]]]
 
     @abstractmethod
-    def kappa_gamma(self, x: np.ndarray, y: np.ndarray, beta: np.ndarray | float,
-                    geometry: LensGeometry,
-                    params: Mapping[str, np.ndarray | float]) -> tuple[np.ndarray, np.ndarray]:
+    def kappa_gamma(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        beta: np.ndarray | float,
+        geometry: LensGeometry,
+        params: Mapping[str, np.ndarray | float],
+    ) -> tuple[np.ndarray, np.ndarray]:
         """κ (real) and γ = γ1 + iγ2 (complex), shape (K, N), for K parameter sets.
 
         ``x``, ``y``: galaxy positions [arcsec], shape (N,). ``beta``: D_ls/D_s, scalar or (N,).
@@ -51,8 +56,9 @@ class HaloProfile(ABC):
         """
 
     @classmethod
-    def check(cls, values: dict[str, float], *, source: str | None = None,
-              prefix: str = "") -> None:
+    def check(
+        cls, values: dict[str, float], *, source: str | None = None, prefix: str = ""
+    ) -> None:
         """Raise :class:`BayeswlInputError` if a value is outside the profile's bounds."""
         for p in cls.params:
             if p not in values:
@@ -60,8 +66,12 @@ class HaloProfile(ABC):
             lo, hi = cls.bounds[p]
             v = values[p]
             if not (lo <= v < hi):
-                raise BayeswlInputError(f"must lie in [{lo:g}, {hi:g}) {cls.units[p]}".rstrip(),
-                                        source=source, key=f"{prefix}{p}", value=v)
+                raise BayeswlInputError(
+                    f"must lie in [{lo:g}, {hi:g}) {cls.units[p]}".rstrip(),
+                    source=source,
+                    key=f"{prefix}{p}",
+                    value=v,
+                )
 
 
 def register(cls: type[HaloProfile]) -> type[HaloProfile]:
@@ -75,8 +85,11 @@ def get_profile(name: str) -> HaloProfile:
     try:
         return _REGISTRY[name]()
     except KeyError:
-        raise BayeswlInputError(f"unknown profile; registered: {', '.join(sorted(_REGISTRY))}",
-                                key="profile", value=name) from None
+        raise BayeswlInputError(
+            f"unknown profile; registered: {', '.join(sorted(_REGISTRY))}",
+            key="profile",
+            value=name,
+        ) from None
 
 
 def available_profiles() -> list[str]:
@@ -103,8 +116,9 @@ def rotate(dx: np.ndarray, dy: np.ndarray, angle_deg: np.ndarray):
     return dx * ct + dy * st, -dx * st + dy * ct
 
 
-def tangential_to_complex(gamma_t: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-                          r: np.ndarray) -> np.ndarray:
+def tangential_to_complex(
+    gamma_t: np.ndarray, dx: np.ndarray, dy: np.ndarray, r: np.ndarray
+) -> np.ndarray:
     """γ = −γ_t e^{2iφ} for a circularly symmetric lens, φ the position angle of the galaxy."""
     e2phi = (dx + 1j * dy) ** 2 / r**2
     return -gamma_t * e2phi

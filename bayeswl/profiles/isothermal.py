@@ -50,8 +50,13 @@ class SIE(HaloProfile):
     name = "sie"
     params = ("x", "y", "m200", "ellipticity", "angle")
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "ellipticity": "", "angle": "deg"}
-    bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf),
-              "ellipticity": (0.0, 1.0), "angle": (-360.0, 360.0)}
+    bounds = {
+        "x": (-np.inf, np.inf),
+        "y": (-np.inf, np.inf),
+        "m200": (0.0, np.inf),
+        "ellipticity": (0.0, 1.0),
+        "angle": (-360.0, 360.0),
+    }
 
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200, eps, angle = batch_params(params, self.params)

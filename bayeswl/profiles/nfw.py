@@ -16,8 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..cosmology import LensGeometry
+from ._nfw_kernel import HAVE_NUMBA, nfw_f_h_compiled
 from .base import HaloProfile, batch_params, offsets, register, tangential_to_complex
 
+#: Use the numba kernel for f and h; tests switch it off to check the numpy path.
+USE_COMPILED = HAVE_NUMBA
 _SERIES_BAND = 1e-2
 _F_SERIES = (1.0, -2.0 / 3.0, 7.0 / 15.0, -12.0 / 35.0, 83.0 / 315.0, -146.0 / 693.0)
 _f_SERIES = (1.0 / 3.0, -2.0 / 5.0, 13.0 / 35.0, -20.0 / 63.0, 61.0 / 231.0)
@@ -57,13 +60,20 @@ def nfw_h(x: np.ndarray) -> np.ndarray:
     return nfw_F(x) + np.log(x / 2.0)
 
 
+def nfw_f_h(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """f(X) and h(X) together: compiled when numba is there (:data:`USE_COMPILED`), else numpy."""
+    if USE_COMPILED:
+        return nfw_f_h_compiled(x)
+    return nfw_f(x), nfw_h(x)
+
+
 def nfw_potential_dimless(x: np.ndarray) -> np.ndarray:
-    """g(X) with ψ = 4 κ_s θ_s² g(X): ln²(X/2) − arccosh²(1/X) (X<1), + arccos²(1/X) (X≥1)."""
+    """g(X) with ψ = 4 κ_s θ_s² g(X): [ln²(X/2) − arccosh²(1/X)]/2 (X<1), + arccos² (X≥1)."""
     x = np.asarray(x, dtype=float)
     with np.errstate(invalid="ignore"):
-        inner = -np.arccosh(1.0 / np.minimum(x, 1.0)) ** 2
+        inner = -(np.arccosh(1.0 / np.minimum(x, 1.0)) ** 2)
         outer = np.arccos(1.0 / np.maximum(x, 1.0)) ** 2
-    return np.log(x / 2.0) ** 2 + np.where(x < 1.0, inner, outer)
+    return 0.5 * (np.log(x / 2.0) ** 2 + np.where(x < 1.0, inner, outer))
 
 
 def nfw_scales(m200: np.ndarray, c200: np.ndarray, geometry: LensGeometry):
@@ -86,17 +96,21 @@ class NFW(HaloProfile):
     name = "nfw"
     params = ("x", "y", "m200", "c200")
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": ""}
-    bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf),
-              "c200": (1e-3, 1e3)}
+    bounds = {
+        "x": (-np.inf, np.inf),
+        "y": (-np.inf, np.inf),
+        "m200": (0.0, np.inf),
+        "c200": (1e-3, 1e3),
+    }
 
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200, c200 = batch_params(params, self.params)
         theta_s, kappa_s = nfw_scales(m200, c200, geometry)
         dx, dy, r = offsets(x, y, x0, y0)
         X = r / theta_s
-        f = nfw_f(X)
+        f, h = nfw_f_h(X)
         kappa = 2.0 * kappa_s * f * beta
-        gamma_t = kappa_s * (4.0 * nfw_h(X) / X**2 - 2.0 * f) * beta
+        gamma_t = kappa_s * (4.0 * h / X**2 - 2.0 * f) * beta
         return kappa, tangential_to_complex(gamma_t, dx, dy, r)
 
     def potential(self, x, y, beta, geometry, params):

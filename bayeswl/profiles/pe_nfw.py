@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import HaloProfile, batch_params, offsets, register, rotate
-from .nfw import nfw_f, nfw_h, nfw_potential_dimless, nfw_scales
+from .nfw import nfw_f_h, nfw_potential_dimless, nfw_scales
 
 
 @register
@@ -27,10 +27,22 @@ class PseudoEllipticalNFW(HaloProfile):
 
     name = "pe_nfw"
     params = ("x", "y", "m200", "c200", "ellipticity", "angle")
-    units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": "", "ellipticity": "",
-             "angle": "deg"}
-    bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf),
-              "c200": (1e-3, 1e3), "ellipticity": (0.0, 1.0), "angle": (-360.0, 360.0)}
+    units = {
+        "x": "arcsec",
+        "y": "arcsec",
+        "m200": "solMass",
+        "c200": "",
+        "ellipticity": "",
+        "angle": "deg",
+    }
+    bounds = {
+        "x": (-np.inf, np.inf),
+        "y": (-np.inf, np.inf),
+        "m200": (0.0, np.inf),
+        "c200": (1e-3, 1e3),
+        "ellipticity": (0.0, 1.0),
+        "angle": (-360.0, 360.0),
+    }
 
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200, c200, eps, angle = batch_params(params, self.params)
@@ -40,9 +52,9 @@ class PseudoEllipticalNFW(HaloProfile):
         a, b = 1.0 - eps, 1.0 + eps
         r2 = np.maximum(a * xp**2 + b * yp**2, 1e-8)
         X = np.sqrt(r2) / theta_s
-        f = nfw_f(X)
+        f, h = nfw_f_h(X)
         k = 2.0 * kappa_s * f
-        kbar = 4.0 * kappa_s * nfw_h(X) / X**2
+        kbar = 4.0 * kappa_s * h / X**2
         ax2, by2, axy = a * a * xp**2 / r2, b * b * yp**2 / r2, a * b * xp * yp / r2
         psi_xx = 2.0 * k * ax2 + kbar * (a - 2.0 * ax2)
         psi_yy = 2.0 * k * by2 + kbar * (b - 2.0 * by2)

@@ -1,0 +1,1 @@
+"""Analysis of result files: offsets, bias statistics, evidence comparison, forecasts."""

@@ -1,0 +1,60 @@
+"""Point and interval estimates from weighted posterior samples (pure numpy).
+
+Estimators of CONVENTIONS: maximum likelihood (the kept sample of highest ln L), maximum
+posterior (highest ln L + ln π), posterior mean, median, standard deviation, and central 68% and
+95% credible intervals, all from the nested-sampling importance weights.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ESTIMATORS = ("ml", "map", "mean", "median")
+
+
+def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np.ndarray:
+    """Quantiles ``q`` of samples ``x`` (n,) with weights ``w`` (interpolated weighted CDF)."""
+    order = np.argsort(x)
+    xs, ws = x[order], w[order]
+    cdf = np.cumsum(ws) - 0.5 * ws
+    cdf /= ws.sum()
+    return np.interp(q, cdf, xs)
+
+
+def estimates(
+    samples: np.ndarray, logwt: np.ndarray, logl: np.ndarray, log_prior: np.ndarray
+) -> dict[str, np.ndarray]:
+    """All estimates per parameter: keys ml, map, mean, median, std (D,), ci68, ci95 (D, 2)."""
+    w = np.exp(logwt - np.max(logwt))
+    w /= w.sum()
+    mean = w @ samples
+    std = np.sqrt(np.maximum(w @ (samples - mean) ** 2, 0.0))
+    d = samples.shape[1]
+    med = np.array([weighted_quantile(samples[:, j], w, 0.5) for j in range(d)])
+    ci68 = np.array(
+        [weighted_quantile(samples[:, j], w, [0.15865525, 0.84134475]) for j in range(d)]
+    ).reshape(d, 2)
+    ci95 = np.array(
+        [weighted_quantile(samples[:, j], w, [0.02275013, 0.97724987]) for j in range(d)]
+    ).reshape(d, 2)
+    post = np.where(np.isfinite(log_prior), logl + log_prior, -np.inf)
+    return {
+        "ml": samples[int(np.argmax(logl))],
+        "map": samples[int(np.argmax(post))],
+        "mean": mean,
+        "median": med,
+        "std": std,
+        "ci68": ci68,
+        "ci95": ci95,
+    }
+
+
+def equal_weight_indices(logwt: np.ndarray, seed: int, n: int | None = None) -> np.ndarray:
+    """Indices of an equal-weight resample (systematic resampling, seeded), length n."""
+    w = np.exp(logwt - np.max(logwt))
+    w /= w.sum()
+    n = len(w) if n is None else n
+    rng = np.random.default_rng(seed)
+    positions = (rng.random() + np.arange(n)) / n
+    idx = np.searchsorted(np.cumsum(w), positions)
+    return np.minimum(idx, len(w) - 1)

@@ -1,0 +1,125 @@
+"""One fit: a catalogue and a model in, a result file out (glue between the layers)."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from astropy.table import Table
+
+from . import __version__
+from .catalogue import file_sha256
+from .config import ModelConfig
+from .estimators import estimates
+from .likelihood import PriorTransform, build_likelihood
+from .model import ModelSpace
+from .results import FitResult, write_result
+from .sampling import run_nested
+
+
+def sampler_settings(
+    model: ModelConfig, *, seed: int | None = None, nlive: int | None = None
+) -> dict[str, Any]:
+    s = model.sampler.model_dump()
+    if seed is not None:
+        s["seed"] = int(seed)
+    if nlive is not None:
+        s["nlive"] = int(nlive)
+    return s
+
+
+def truth_vector(names: list[str], truth: dict) -> np.ndarray:
+    out = np.full(len(names), np.nan)
+    for i, n in enumerate(names):
+        halo, param = n.split(".")
+        if halo in truth and param in truth[halo]:
+            out[i] = float(truth[halo][param])
+    return out
+
+
+def fit_catalogue(
+    table: Table,
+    model: ModelConfig,
+    *,
+    out: str | Path | None = None,
+    catalogue_path: str | Path | None = None,
+    seed: int | None = None,
+    nlive: int | None = None,
+    resume: bool = False,
+    progress: bool | None = None,
+    check_truth: bool = True,
+) -> FitResult:
+    """Fit ``model`` to ``table``; write the result to ``out`` if given and return it.
+
+    With ``out``, a checkpoint ``out.ckpt`` is kept while the sampler runs, ``resume=True``
+    continues from it, and it is removed once the result file is complete.
+    """
+    space = ModelSpace(model)
+    truth = dict(table.meta.get("truth") or {})
+    if truth and check_truth:
+        space.check_truth(truth)
+    loglike = build_likelihood(space, table, source=str(catalogue_path or "<catalogue>"))
+    log_v, log_v_err = space.log_prior_volume()
+    settings = sampler_settings(model, seed=seed, nlive=nlive)
+    ckpt = None if out is None else Path(out).with_name(Path(out).name + ".ckpt")
+    run = run_nested(
+        loglike,
+        PriorTransform(space),
+        space.ndim,
+        settings,
+        checkpoint_file=ckpt,
+        resume=resume,
+        progress=progress,
+    )
+    log_prior = space.log_prior(run.samples)
+    est = estimates(run.samples, run.logwt, run.logl, log_prior)
+    prov = {
+        "bayeswl_version": __version__,
+        "dynesty_version": run.dynesty_version,
+        "numpy_version": np.__version__,
+        "model_yaml": model.text,
+        "catalogue_path": str(catalogue_path or ""),
+        "catalogue_sha256": file_sha256(catalogue_path) if catalogue_path else "",
+        "sampler_seed": int(settings["seed"]),
+        "catalogue_seed": int(table.meta.get("seed", -1)),
+        "realisation": int(table.meta.get("realisation", -1)),
+        "truth_json": json.dumps(truth),
+        "sampler_json": json.dumps(settings),
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    attrs = {
+        "logz": run.logz - log_v,
+        "logzerr": float(np.hypot(run.logzerr, log_v_err)),
+        "logz_sampler": run.logz,
+        "log_prior_volume": log_v,
+        "information": run.information,
+        "ncall": run.ncall,
+        "niter": run.niter,
+        "runtime_s": run.runtime_s,
+        "method": run.method,
+        "model_name": model.name,
+        "n_galaxies": int(loglike.e.size),
+    }
+    result = FitResult(
+        attrs=attrs,
+        param_names=list(space.names),
+        samples={
+            "params": run.samples,
+            "u": run.samples_u,
+            "logl": run.logl,
+            "logwt": run.logwt,
+            "logvol": run.logvol,
+            "log_prior": log_prior,
+        },
+        estimates=est,
+        truth=truth_vector(space.names, truth),
+        provenance=prov,
+    )
+    if out is not None:
+        write_result(out, result)
+        if ckpt is not None and ckpt.exists():
+            ckpt.unlink()
+    return result

@@ -1,0 +1,104 @@
+"""The source-plane χ² likelihood of Lenstool's option 7, batched over parameter points.
+
+For each point, every observed χ ellipticity is de-lensed with the model's κ and γ (the exact
+inverse transform of :mod:`bayeswl.lensing`), and
+
+    χ² = Σ_i Σ_j e_s,ij² / σ²,   σ² = σ_int² + σ_shape²,
+    ln L = −χ²/2 − N_c ln(2πσ²)/2,   N_c = 2 N (two components per galaxy).
+
+The normalisation is kept so that evidences of different models compare. A point that violates a
+statement of the model gets ln L = −∞ (the truncation, see :mod:`bayeswl.priors`). The result is
+always finite or −∞: profiles clip radii at ``R_MIN_ARCSEC``, massless halos lens nothing, the
+de-lensing never divides by 1 − κ, and any residual non-finite value (a shape exactly on the
+caustic of the transform) is mapped to −∞ rather than passed to the sampler as NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lensing import delens_shape, total_kappa_gamma
+from .model import ModelSpace
+
+#: Parameter points evaluated at once in :meth:`ShearLikelihood.batch` (memory ∝ chunk × N).
+CHUNK = 64
+
+
+@dataclass
+class ShearLikelihood:
+    """ln L(θ) for a catalogue; ``__call__`` takes one point (D,), :meth:`batch` takes (K, D)."""
+
+    space: ModelSpace
+    x: np.ndarray
+    y: np.ndarray
+    e: np.ndarray  # complex observed χ ellipticities
+    beta: np.ndarray | float
+    sigma: float
+
+    @property
+    def n_components(self) -> int:
+        return 2 * self.e.size
+
+    @property
+    def log_norm(self) -> float:
+        return -0.5 * self.n_components * float(np.log(2.0 * np.pi * self.sigma**2))
+
+    def chi2(self, theta: np.ndarray) -> np.ndarray:
+        """χ² of the de-lensed shapes, shape (K,), for points (K, D)."""
+        theta = np.atleast_2d(theta)
+        kappa, gamma = total_kappa_gamma(
+            self.space.halos(theta), self.x, self.y, self.beta, self.space.geometry
+        )
+        e_s = delens_shape(self.e[None, :], gamma, 1.0 - kappa)
+        return np.sum(e_s.real**2 + e_s.imag**2, axis=1) / self.sigma**2
+
+    def batch(self, theta: np.ndarray) -> np.ndarray:
+        """ln L for K points (K, D) → (K,), in chunks of :data:`CHUNK`."""
+        theta = np.atleast_2d(theta)
+        out = np.empty(theta.shape[0])
+        for i in range(0, theta.shape[0], CHUNK):
+            t = theta[i : i + CHUNK]
+            logl = -0.5 * self.chi2(t) + self.log_norm
+            logl = np.where(np.isfinite(logl), logl, -np.inf)
+            out[i : i + CHUNK] = np.where(self.space.allowed(t), logl, -np.inf)
+        return out
+
+    def __call__(self, theta: np.ndarray) -> float:
+        return float(self.batch(np.asarray(theta)[None, :])[0])
+
+
+@dataclass
+class PriorTransform:
+    """Picklable unit-cube transform of one point, for the sampler."""
+
+    space: ModelSpace
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        return self.space.transform(np.asarray(u)[None, :])[0]
+
+
+def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -> ShearLikelihood:
+    """The likelihood of ``space`` for a catalogue table, following the model's settings."""
+    spec = space.config.likelihood
+    use = np.ones(len(table), dtype=bool)
+    if spec.exclude_members and "member" in table.colnames:
+        use &= ~np.asarray(table["member"], dtype=bool)
+    x = np.asarray(table["x"], dtype=float)[use]
+    y = np.asarray(table["y"], dtype=float)[use]
+    e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]
+    if spec.z_source == "per_galaxy":
+        if "z" not in table.colnames:
+            from .errors import BayeswlInputError
+
+            raise BayeswlInputError(
+                "per-galaxy redshifts asked for but the catalogue has no z",
+                source=source,
+                key="likelihood.z_source",
+                value="per_galaxy",
+            )
+        beta = space.geometry.beta(np.asarray(table["z"], dtype=float)[use])
+    else:
+        beta = float(space.geometry.beta(float(spec.z_source)))
+    return ShearLikelihood(space, x, y, e, beta, spec.sigma)

@@ -1,0 +1,167 @@
+"""A fitted halo model as a parameter space: names, the unit-cube transform, halos from points.
+
+Built from a :class:`~bayeswl.config.ModelConfig`. Points are arrays of shape (K, D) over the D
+free parameters (``halo.param`` names in :attr:`ModelSpace.names`); everything here is vectorised
+over K. This layer knows profiles and priors, nothing about samplers or files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .config import MACCIO08, ModelConfig
+from .cosmology import LensGeometry, make_cosmology
+from .errors import BayeswlInputError
+from .lensing import Halo
+from .priors import Circle, Fixed, Prior, Statement, Uniform, uniform_pair_probability
+from .profiles import get_profile
+
+
+@dataclass(frozen=True)
+class _Block:
+    """A prior acting on the columns ``cols`` of a point, producing ``targets``."""
+
+    prior: Prior
+    cols: tuple[int, ...]
+    targets: tuple[str, ...]
+
+
+@dataclass
+class ModelSpace:
+    config: ModelConfig
+    names: list[str] = field(init=False)
+    _blocks: list[_Block] = field(init=False, repr=False)
+
+    def __post_init__(self):
+        names, blocks = [], []
+        for h in self.config.halos:
+            for pname, prior in h.priors.items():
+                if isinstance(prior, Circle):
+                    targets = (f"{h.name}.x", f"{h.name}.y")
+                elif isinstance(prior, Fixed):
+                    blocks.append(_Block(prior, (), (f"{h.name}.{pname}",)))
+                    continue
+                else:
+                    targets = (f"{h.name}.{pname}",)
+                cols = tuple(range(len(names), len(names) + len(targets)))
+                names += list(targets)
+                blocks.append(_Block(prior, cols, targets))
+        self.names = names
+        self._blocks = blocks
+
+    @property
+    def ndim(self) -> int:
+        return len(self.names)
+
+    @cached_property
+    def geometry(self) -> LensGeometry:
+        return LensGeometry(self.config.z_lens, make_cosmology(self.config.cosmology))
+
+    def transform(self, u: np.ndarray) -> np.ndarray:
+        """Unit cube (K, D) → parameters (K, D)."""
+        u = np.atleast_2d(u)
+        v = np.empty_like(u, dtype=float)
+        for b in self._blocks:
+            if b.cols:
+                v[:, list(b.cols)] = b.prior.transform(u[:, list(b.cols)])
+        return v
+
+    def log_prior(self, v: np.ndarray) -> np.ndarray:
+        """ln π(v) of the untruncated product prior, shape (K,)."""
+        v = np.atleast_2d(v)
+        out = np.zeros(v.shape[0])
+        for b in self._blocks:
+            if b.cols:
+                out += b.prior.log_density(v[:, list(b.cols)])
+        return out
+
+    def values(self, v: np.ndarray) -> dict[str, np.ndarray]:
+        """Every parameter ``halo.param`` (free, fixed and derived) as (K,) arrays."""
+        v = np.atleast_2d(v)
+        k = v.shape[0]
+        out: dict[str, np.ndarray] = {}
+        for b in self._blocks:
+            if b.cols:
+                for c, t in zip(b.cols, b.targets, strict=True):
+                    out[t] = v[:, c]
+            else:
+                out[b.targets[0]] = np.full(k, b.prior.value)
+        for h in self.config.halos:
+            if h.concentration_rule == MACCIO08:
+                out[f"{h.name}.c200"] = self.geometry.concentration(out[f"{h.name}.m200"])
+        return out
+
+    def halos(self, v: np.ndarray) -> list[Halo]:
+        vals = self.values(v)
+        halos = []
+        for h in self.config.halos:
+            prof = get_profile(h.profile)
+            halos.append(Halo(prof, {p: vals[f"{h.name}.{p}"] for p in prof.params}))
+        return halos
+
+    def allowed(self, v: np.ndarray) -> np.ndarray:
+        """Boolean (K,): every statement holds."""
+        v = np.atleast_2d(v)
+        ok = np.ones(v.shape[0], dtype=bool)
+        if self.config.statements:
+            vals = self.values(v)
+            for st in self.config.statements:
+                ok &= st.holds(vals)
+        return ok
+
+    def prior_of(self, name: str) -> Prior | None:
+        for b in self._blocks:
+            if name in b.targets:
+                return b.prior
+        return None
+
+    def log_prior_volume(self, n_mc: int = 400_000, seed: int = 12345) -> tuple[float, float]:
+        """ln V and its 1σ error: the prior mass where every statement holds.
+
+        Closed form for one statement between two uniform priors; otherwise Monte Carlo with
+        ``n_mc`` prior draws at a fixed seed (error from the binomial variance).
+        """
+        if not self.config.statements:
+            return 0.0, 0.0
+        if len(self.config.statements) == 1:
+            st: Statement = self.config.statements[0]
+            a, b = self.prior_of(st.left), self.prior_of(st.right)
+            if isinstance(a, Uniform) and isinstance(b, Uniform) and st.op in (">", ">="):
+                return float(np.log(uniform_pair_probability(a, b))), 0.0
+            if isinstance(a, Uniform) and isinstance(b, Uniform) and st.op in ("<", "<="):
+                return float(np.log(uniform_pair_probability(b, a))), 0.0
+        rng = np.random.default_rng(seed)
+        frac = float(self.allowed(self.transform(rng.uniform(size=(n_mc, self.ndim)))).mean())
+        if frac == 0.0:
+            raise BayeswlInputError(
+                "the statements exclude the whole prior",
+                source=self.config.source,
+                key="statements",
+            )
+        return float(np.log(frac)), float(np.sqrt((1 - frac) / (frac * n_mc)))
+
+    def check_truth(self, truth: dict[str, dict]) -> None:
+        """Raise if a true value (from a simulated catalogue) lies outside its prior's support."""
+        for name in self.names:
+            halo, param = name.split(".")
+            if halo not in truth or param not in truth[halo]:
+                continue
+            prior = self.prior_of(name)
+            if isinstance(prior, Circle):
+                pt = np.array([[truth[halo]["x"], truth[halo]["y"]]])
+                key = f"halos.{halo}.position"
+                shown = (truth[halo]["x"], truth[halo]["y"])
+            else:
+                pt = np.array([[truth[halo][param]]])
+                key = f"halos.{halo}.{param}"
+                shown = truth[halo][param]
+            if not bool(prior.contains(pt)[0]):
+                raise BayeswlInputError(
+                    "the prior excludes the true value",
+                    source=self.config.source,
+                    key=key,
+                    value=shown,
+                )

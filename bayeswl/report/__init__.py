@@ -1,0 +1,1 @@
+"""Figures and rendered reports (matplotlib, Agg backend)."""

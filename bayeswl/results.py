@@ -1,0 +1,172 @@
+"""The result file of one fit: HDF5, schema declared once as data, written atomically.
+
+The file is readable with h5py alone (``docs/results.md`` is generated from :data:`SCHEMA` by
+:func:`schema_markdown`). It is written to a temporary sibling and renamed into place; the root
+attribute ``complete`` is set last, and :func:`load_result` refuses a file without it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from .errors import BayeswlInputError
+
+FORMAT = "bayeswl-result"
+FORMAT_VERSION = 1
+
+#: (HDF5 path, kind, description). kind: attr (root attribute), dataset, or group.
+SCHEMA: tuple[tuple[str, str, str], ...] = (
+    ("format", "attr", f"'{FORMAT}'"),
+    ("format_version", "attr", "integer schema version"),
+    ("complete", "attr", "True once every dataset is written (set last)"),
+    ("logz", "attr", "ln evidence under the (statement-renormalised) prior"),
+    ("logzerr", "attr", "1σ error of logz (sampler error and prior-volume error in quadrature)"),
+    ("logz_sampler", "attr", "ln evidence as returned by dynesty, before the statement correction"),
+    ("log_prior_volume", "attr", "ln of the prior mass where the statements hold (0 if none)"),
+    ("information", "attr", "Kullback-Leibler information H [nats]"),
+    ("ncall", "attr", "likelihood calls"),
+    ("niter", "attr", "nested-sampling iterations"),
+    ("runtime_s", "attr", "CPU seconds spent in the sampler"),
+    ("method", "attr", "static or dynamic"),
+    ("model_name", "attr", "name of the fitted model"),
+    ("param_names", "dataset", "(D,) names halo.param of the free parameters"),
+    ("samples/params", "dataset", "(n, D) dead + final live points, physical units"),
+    ("samples/u", "dataset", "(n, D) the same in the unit cube"),
+    ("samples/logl", "dataset", "(n,) ln L"),
+    ("samples/logwt", "dataset", "(n,) ln importance weight (unnormalised)"),
+    ("samples/logvol", "dataset", "(n,) ln prior volume X"),
+    ("samples/log_prior", "dataset", "(n,) ln π of the untruncated prior"),
+    ("estimates/ml", "dataset", "(D,) maximum-likelihood sample"),
+    ("estimates/map", "dataset", "(D,) maximum-posterior sample"),
+    ("estimates/mean", "dataset", "(D,) posterior mean"),
+    ("estimates/median", "dataset", "(D,) posterior median"),
+    ("estimates/std", "dataset", "(D,) posterior standard deviation"),
+    ("estimates/ci68", "dataset", "(D, 2) central 68% credible interval"),
+    ("estimates/ci95", "dataset", "(D, 2) central 95% credible interval"),
+    ("truth", "dataset", "(D,) true values where the catalogue is simulated, else NaN"),
+    (
+        "provenance",
+        "group",
+        "attributes: bayeswl_version, dynesty_version, numpy_version, "
+        "model_yaml, catalogue_path, catalogue_sha256, sampler_seed, catalogue_seed, realisation, "
+        "truth_json (every halo of the simulated field), sampler_json, created",
+    ),
+)
+
+
+@dataclass
+class FitResult:
+    """A result file in memory."""
+
+    attrs: dict[str, Any]
+    param_names: list[str]
+    samples: dict[str, np.ndarray]
+    estimates: dict[str, np.ndarray]
+    truth: np.ndarray
+    provenance: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def logz(self) -> float:
+        return float(self.attrs["logz"])
+
+    @property
+    def logzerr(self) -> float:
+        return float(self.attrs["logzerr"])
+
+    def estimate(self, name: str, kind: str = "ml") -> float:
+        return float(self.estimates[kind][self.param_names.index(name)])
+
+    def truth_fields(self) -> dict:
+        return json.loads(self.provenance.get("truth_json", "{}") or "{}")
+
+    def weights(self) -> np.ndarray:
+        lw = self.samples["logwt"]
+        w = np.exp(lw - lw.max())
+        return w / w.sum()
+
+    def to_arviz(self, *, seed: int = 0, n_draws: int | None = None):
+        """An arviz ``DataTree``: equal-weight posterior draws, ln L in ``sample_stats``."""
+        from arviz_base import from_dict
+
+        from .estimators import equal_weight_indices
+
+        idx = equal_weight_indices(self.samples["logwt"], seed, n_draws)
+        post = {n: self.samples["params"][idx, j] for j, n in enumerate(self.param_names)}
+        return from_dict(
+            {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx]}},
+            sample_dims=["sample"],
+        )
+
+
+def write_result(path: str | Path, result: FitResult) -> Path:
+    """Write ``result`` to ``path`` atomically (temporary sibling, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["complete"] = False
+            for k, v in result.attrs.items():
+                f.attrs[k] = v
+            f.create_dataset("param_names", data=np.array(result.param_names, dtype="S"))
+            for k, v in result.samples.items():
+                f.create_dataset(f"samples/{k}", data=v, compression="gzip", shuffle=True)
+            for k, v in result.estimates.items():
+                f.create_dataset(f"estimates/{k}", data=v)
+            f.create_dataset("truth", data=result.truth)
+            g = f.create_group("provenance")
+            for k, v in result.provenance.items():
+                g.attrs[k] = v
+            f.attrs["complete"] = True
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    result.path = path
+    return path
+
+
+def load_result(path: str | Path) -> FitResult:
+    """Read a result file; an incomplete, foreign or missing file is a one-line error."""
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, FileNotFoundError):
+        raise BayeswlInputError("not a readable HDF5 result file", source=str(path)) from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise BayeswlInputError("not a bayeswl result file", source=str(path))
+        if not bool(f.attrs.get("complete", False)):
+            raise BayeswlInputError("incomplete result file", source=str(path))
+        attrs = {k: _py(v) for k, v in f.attrs.items()}
+        names = [n.decode() for n in f["param_names"][()]]
+        samples = {k: f[f"samples/{k}"][()] for k in f["samples"]}
+        est = {k: f[f"estimates/{k}"][()] for k in f["estimates"]}
+        truth = f["truth"][()]
+        prov = {k: _py(v) for k, v in f["provenance"].attrs.items()}
+    return FitResult(attrs, names, samples, est, truth, prov, path)
+
+
+def _py(v):
+    if isinstance(v, bytes):
+        return v.decode()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def schema_markdown() -> str:
+    """The schema as a Markdown table (for ``docs/results.md``)."""
+    lines = ["| path | kind | meaning |", "| --- | --- | --- |"]
+    lines += [f"| `{p}` | {k} | {d} |" for p, k, d in SCHEMA]
+    return "\n".join(lines)

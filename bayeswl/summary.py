@@ -1,0 +1,119 @@
+"""Summaries of result files and Bayes-factor comparisons, as dicts and text."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .analysis.evidence import bayes_factor, wording
+from .analysis.offsets import halo_offsets
+from .estimators import ESTIMATORS
+from .results import FitResult, load_result
+
+
+def summarise(res: FitResult) -> dict:
+    """``logz``, ``logzerr``, ``ncall``, ``params`` → {name: {ml, map, mean, median, std, truth}},
+    ``offsets`` → {halo: {estimator: {radial, tangential}}} [arcsec]."""
+    params = {}
+    for j, n in enumerate(res.param_names):
+        entry = {k: float(res.estimates[k][j]) for k in (*ESTIMATORS, "std")}
+        t = float(res.truth[j])
+        entry["truth"] = None if math.isnan(t) else t
+        entry["ci68"] = [float(v) for v in res.estimates["ci68"][j]]
+        entry["ci95"] = [float(v) for v in res.estimates["ci95"][j]]
+        params[n] = entry
+    truth = res.truth_fields()
+    est = {
+        k: dict(zip(res.param_names, map(float, res.estimates[k]), strict=True)) for k in ESTIMATORS
+    }
+    offsets = halo_offsets(est, truth) if truth else {}
+    return {
+        "model": res.attrs.get("model_name"),
+        "logz": res.logz,
+        "logzerr": res.logzerr,
+        "ncall": int(res.attrs["ncall"]),
+        "information": float(res.attrs["information"]),
+        "params": params,
+        "offsets": offsets,
+    }
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"model {s['model']}: ln Z = {s['logz']:.3f} ± {s['logzerr']:.3f}  "
+        f"(H = {s['information']:.2f} nats, ncall {s['ncall']})",
+        f"{'parameter':<12}{'ML':>12}{'MAP':>12}{'mean':>12}{'median':>12}{'std':>11}{'truth':>12}",
+    ]
+    for n, e in s["params"].items():
+        t = "" if e["truth"] is None else f"{e['truth']:.4g}"
+        lines.append(
+            f"{n:<12}{e['ml']:>12.4g}{e['map']:>12.4g}{e['mean']:>12.4g}"
+            f"{e['median']:>12.4g}{e['std']:>11.3g}{t:>12}"
+        )
+    for halo, by in s["offsets"].items():
+        parts = ", ".join(
+            f"{k} ({v['radial']:+.2f}, {v['tangential']:+.2f})" for k, v in by.items()
+        )
+        lines.append(f"offset of {halo} (radial, tangential) [arcsec]: {parts}")
+    return "\n".join(lines)
+
+
+def compare(a: FitResult, b: FitResult) -> dict:
+    ln_b, err = bayes_factor(a.logz, a.logzerr, b.logz, b.logzerr)
+    return {
+        "A": a.attrs.get("model_name"),
+        "B": b.attrs.get("model_name"),
+        "logz_A": a.logz,
+        "logz_B": b.logz,
+        "ln_B": ln_b,
+        "ln_B_err": err,
+        **wording(ln_b),
+    }
+
+
+def compare_paths(paths: list[str], *, models: list[str] | None = None) -> dict:
+    """Two result files, or a run directory and two model names (one row per catalogue)."""
+    if len(paths) == 2 and not models:
+        return {"pairs": [compare(load_result(paths[0]), load_result(paths[1]))]}
+    from .batch.store import RunStore
+    from .errors import BayeswlInputError
+
+    if len(paths) != 1 or not models:
+        raise BayeswlInputError(
+            "give two result files, or one run directory with --models A B",
+            key="compare",
+            value=paths,
+        )
+    store = RunStore(Path(paths[0]))
+    pairs = []
+    for cat_key, by_model in store.results_by_catalogue().items():
+        if models[0] in by_model and models[1] in by_model:
+            row = compare(load_result(by_model[models[0]]), load_result(by_model[models[1]]))
+            row["catalogue"] = cat_key
+            pairs.append(row)
+    lnb = np.array([p["ln_B"] for p in pairs])
+    return {
+        "pairs": pairs,
+        "n": len(pairs),
+        "mean_ln_B": float(lnb.mean()) if len(lnb) else None,
+        "fraction_favouring_A": float((lnb > 0).mean()) if len(lnb) else None,
+    }
+
+
+def format_compare(c: dict) -> str:
+    lines = []
+    for p in c["pairs"]:
+        tag = f"[{p['catalogue']}] " if "catalogue" in p else ""
+        fav = p["A"] if p["favours"] == "A" else p["B"]
+        lines.append(
+            f"{tag}ln B({p['A']} vs {p['B']}) = {p['ln_B']:+.2f} ± {p['ln_B_err']:.2f}: "
+            f"{p['kass_raftery']} (Kass-Raftery), {p['jeffreys']} (Jeffreys) for {fav}"
+        )
+    if c.get("n"):
+        lines.append(
+            f"{c['n']} catalogues, mean ln B = {c['mean_ln_B']:+.2f}, "
+            f"fraction favouring A = {c['fraction_favouring_A']:.2f}"
+        )
+    return "\n".join(lines)

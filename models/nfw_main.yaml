@@ -1,0 +1,26 @@
+# The "no sub-halo" hypothesis: one NFW halo with the main-halo priors of the paper's Table 1
+# (Gaussian sigma = 30" on (0, 0), flat M200 in [0.5, 49] x 1e14 M_sun, flat c200 in [1, 10]).
+name: nfw_main
+z_lens: 0.6
+cosmology: {name: FlatLambdaCDM, H0: 70, Om0: 0.3, Tcmb0: 0}
+halos:
+  main:
+    profile: nfw
+    x: gaussian(0, 30)
+    y: gaussian(0, 30)
+    m200: uniform(0.5e14, 49e14)
+    c200: uniform(1, 10)
+likelihood:
+  sigma_int: 0.3        # intrinsic ellipticity dispersion per component
+  sigma_shape: 0.0      # shape-measurement error per component, added in quadrature
+  z_source: 1.0         # all sources assumed at z = 1 (or: per_galaxy)
+  exclude_members: false
+sampler:
+  method: static
+  nlive: 250
+  bound: multi
+  sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
+  walks: 10
+  dlogz: 0.1
+  seed: 1
+  checkpoint_every: 60

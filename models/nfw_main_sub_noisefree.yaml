@@ -1,0 +1,35 @@
+# NFW main halo + NFW sub-halo at its X-ray position (0, 49"), with the priors of the paper's
+# Table 1 (Harvey et al. 2013): Gaussian sigma = 30" on (0, 0) for the main position, a flat 25"
+# circle about (0, 49") for the sub-halo, flat masses and concentrations, and M_main > M_sub.
+# Noise-free data (sigma_int = 0) are fitted with sigma = 0.01, as the paper did with Lenstool.
+name: nfw_main_sub_noisefree
+z_lens: 0.6
+cosmology: {name: FlatLambdaCDM, H0: 70, Om0: 0.3, Tcmb0: 0}
+halos:
+  main:
+    profile: nfw
+    x: gaussian(0, 30)
+    y: gaussian(0, 30)
+    m200: uniform(0.5e14, 49e14)
+    c200: uniform(1, 10)
+  sub1:
+    profile: nfw
+    position: circle(0, 49, 25)
+    m200: uniform(0.5e13, 49e13)
+    c200: uniform(1, 10)
+statements:
+  - main.m200 > sub1.m200
+likelihood:
+  sigma_int: 0.01       # the paper's small variance for noise-free catalogues
+  sigma_shape: 0.0      # shape-measurement error per component, added in quadrature
+  z_source: 1.0         # all sources assumed at z = 1 (or: per_galaxy)
+  exclude_members: false
+sampler:
+  method: static
+  nlive: 250
+  bound: multi
+  sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
+  walks: 10
+  dlogz: 0.1
+  seed: 1
+  checkpoint_every: 60

@@ -1,0 +1,50 @@
+"""Shared helpers: repository paths, seeds from one place, small fields and catalogues."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def seeded(name: str) -> np.random.Generator:
+    """A generator whose seed is derived from the test's own name (stable across runs)."""
+    return np.random.default_rng(abs(hash_str(name)) % (2**32))
+
+
+def hash_str(s: str) -> int:
+    h = 0
+    for ch in s:
+        h = (h * 131 + ord(ch)) % (2**61 - 1)
+    return h
+
+
+@pytest.fixture
+def baseline_dict() -> dict:
+    return yaml.safe_load((REPO / "runs/fields/baseline.yaml").read_text())
+
+
+@pytest.fixture
+def make_field(baseline_dict):
+    from bayeswl.config import field_from_dict
+
+    def _make(**changes):
+        d = copy.deepcopy(baseline_dict)
+        for dotted, value in changes.items():
+            node = d
+            *path, last = dotted.split("__")
+            for p in path:
+                node = node.setdefault(p, {})
+            if value is None:
+                node.pop(last, None)
+            else:
+                node[last] = value
+        return field_from_dict(d, source="test-field")
+
+    return _make

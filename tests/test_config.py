@@ -1,0 +1,146 @@
+"""Bad input gives one clear line naming file, key and value; nothing is half written."""
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from bayeswl.config import load_field, load_model
+from bayeswl.errors import BayeswlInputError
+
+from .conftest import REPO
+
+FIELD = (REPO / "runs/fields/baseline.yaml").read_text()
+MODEL = (REPO / "models/nfw_main_sub.yaml").read_text()
+
+
+def _write(tmp_path, text, name="bad.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize(
+    "old,new,key,value",
+    [
+        (
+            "profile: nfw, x: 0, y: 0",
+            "profile: hernquist, x: 0, y: 0",
+            "halos.main.profile",
+            "hernquist",
+        ),
+        ("m200: 8.0e14", "m200: -8.0e14", "halos.main.m200", "-8.0e14"),  # YAML 1.1: a string
+        ("m200: 8.0e14", "m200: eight", "halos.main.m200", "eight"),
+        ("m200: 8.0e14", "m200: '8e14 kg m'", "halos.main.m200", "8e14 kg m"),
+        ("y: 49", "y: '49 kg'", "halos.sub1.y", "49 kg"),
+        ("sigma_int: 0.3", "sigma_int: 1.2", "galaxies.sigma_int", "1.2"),
+        ("density: 80", "density: 0.001", "galaxies.density", "0.001"),
+        ("density: 80", "densty: 80", "galaxies.densty", None),
+        ("seed: 20130601\n", "", "seed", None),
+        ("pixel_noise: 0.0", "pixel_noise: [0.1]", "contaminants.pixel_noise", None),
+    ],
+)
+def test_bad_field(tmp_path, old, new, key, value):
+    assert old in FIELD
+    p = _write(tmp_path, FIELD.replace(old, new, 1))
+    with pytest.raises(BayeswlInputError) as exc:
+        load_field(p)
+    msg = str(exc.value)
+    assert "\n" not in msg and str(p) in msg and key in msg
+    if value is not None:
+        assert value in msg
+
+
+def test_units_are_converted(tmp_path):
+    p = _write(tmp_path, FIELD.replace("y: 49", "y: '0.8166666666666667 arcmin'"))
+    assert load_field(p).truth()["sub1"]["y"] == pytest.approx(49.0)
+
+
+def test_malformed_yaml(tmp_path):
+    p = _write(tmp_path, "halos: {main: [1, 2\n")
+    with pytest.raises(BayeswlInputError, match=r"bad\.yaml: malformed YAML: line"):
+        load_field(p)
+
+
+@pytest.mark.parametrize(
+    "old,new,key",
+    [
+        ("m200: uniform(0.5e14, 49e14)", "m200: uniform(49e14, 0.5e14)", "halos.main.m200"),
+        ("x: gaussian(0, 30)", "x: gaussian(0, -30)", "halos.main.x"),
+        ("x: gaussian(0, 30)", "x: gaussian(0)", "halos.main.x"),
+        ("x: gaussian(0, 30)", "x: cauchy(0, 30)", "halos.main.x"),
+        ("position: circle(0, 49, 25)", "position: uniform(0, 49)", "halos.sub1.position"),
+        (
+            "c200: uniform(1, 10)\n  sub1",
+            "c200: uniform(1, 10)\n    mass: uniform(1, 2)\n  sub1",
+            "halos.main.mass",
+        ),
+        ("profile: nfw\n    x:", "profile: nfw2\n    x:", "halos.main.profile"),
+        ("  - main.m200 > sub1.m200", "  - main.m200 > sub9.m200", "statements[0]"),
+        ("nlive: 250", "nlive: lots", "sampler.nlive"),
+        ("sample: rwalk", "sample: auto", "sampler.sample"),
+        ("sigma_int: 0.3", "sigma_int: 0", "likelihood.sigma_int"),
+        ("m200: uniform(0.5e13, 49e13)", "m200: uniform(-1e13, 49e13)", "halos.sub1.m200"),
+    ],
+)
+def test_bad_model(tmp_path, old, new, key):
+    assert old in MODEL
+    p = _write(tmp_path, MODEL.replace(old, new, 1))
+    with pytest.raises(BayeswlInputError) as exc:
+        load_model(p)
+    msg = str(exc.value)
+    assert "\n" not in msg and str(p) in msg and key in msg
+
+
+def test_shipped_models_load():
+    names = {p.stem: load_model(p) for p in (REPO / "models").glob("*.yaml")}
+    assert {
+        "nfw_main_sub",
+        "nfw_main_sub_noisefree",
+        "nfw_main_two_subs",
+        "enfw_main_sub",
+        "sie_main_sub",
+        "nfw_main",
+    } <= set(names)
+    for m in names.values():
+        assert m.sampler.sample != "unif"  # fixed explicitly in every shipped model
+    assert load_model(REPO / "models/nfw_main_sub_noisefree.yaml").likelihood.sigma == 0.01
+
+
+def test_cli_error_is_one_line_and_keeps_existing_output(tmp_path):
+    bad = _write(tmp_path, FIELD.replace("profile: nfw, x: 0, y: 0", "profile: blob, x: 0, y: 0"))
+    out = tmp_path / "cat.h5"
+    out.write_bytes(b"precious")
+    r = subprocess.run(
+        [sys.executable, "-m", "bayeswl.cli", "simulate", str(bad), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "halos.main.profile" in lines[0] and "blob" in lines[0]
+    assert out.read_bytes() == b"precious"
+
+
+def test_empty_or_nan_catalogue_rejected(tmp_path, make_field):
+    from bayeswl.catalogue import read_catalogue, write_catalogue
+    from bayeswl.simulate import simulate
+
+    t = simulate(make_field(), 0)
+    t["e1"][5] = float("nan")
+    p = write_catalogue(t, tmp_path / "nan.h5")
+    with pytest.raises(
+        BayeswlInputError, match=r"nan\.h5: e1: 1 non-finite value\(s\), first at row 5"
+    ):
+        read_catalogue(p)
+    p = write_catalogue(t[:0], tmp_path / "empty.h5")
+    with pytest.raises(BayeswlInputError, match="empty catalogue"):
+        read_catalogue(p)
+
+
+def test_field_yaml_is_kept_in_catalogue(make_field):
+    from bayeswl.simulate import simulate
+
+    t = simulate(make_field(), 0)
+    assert yaml.safe_load(t.meta["config_yaml"])["halos"]["sub1"]["y"] == 49
