@@ -31,6 +31,17 @@ def sampler_settings(
     return s
 
 
+def corrected_evidence(logz: float, logzerr: float, space: ModelSpace) -> dict[str, float]:
+    """ln Z under the statement-truncated prior: ln Z_sampler − ln V (errors in quadrature)."""
+    log_v, log_v_err = space.log_prior_volume()
+    return {
+        "logz": logz - log_v,
+        "logzerr": float(np.hypot(logzerr, log_v_err)),
+        "logz_sampler": logz,
+        "log_prior_volume": log_v,
+    }
+
+
 def truth_vector(names: list[str], truth: dict) -> np.ndarray:
     out = np.full(len(names), np.nan)
     for i, n in enumerate(names):
@@ -62,7 +73,6 @@ def fit_catalogue(
     if truth and check_truth:
         space.check_truth(truth)
     loglike = build_likelihood(space, table, source=str(catalogue_path or "<catalogue>"))
-    log_v, log_v_err = space.log_prior_volume()
     settings = sampler_settings(model, seed=seed, nlive=nlive)
     ckpt = None if out is None else Path(out).with_name(Path(out).name + ".ckpt")
     run = run_nested(
@@ -91,10 +101,7 @@ def fit_catalogue(
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     attrs = {
-        "logz": run.logz - log_v,
-        "logzerr": float(np.hypot(run.logzerr, log_v_err)),
-        "logz_sampler": run.logz,
-        "log_prior_volume": log_v,
+        **corrected_evidence(run.logz, run.logzerr, space),
         "information": run.information,
         "ncall": run.ncall,
         "niter": run.niter,

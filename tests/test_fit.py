@@ -1,0 +1,319 @@
+"""Fitting: analytic evidences, noise-free and noisy baselines, Bayes factors, resume, results."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+from scipy import stats
+
+from bayeswl.config import load_model, model_from_dict
+from bayeswl.errors import BayeswlInputError
+from bayeswl.fit import corrected_evidence, fit_catalogue
+from bayeswl.likelihood import PriorTransform, build_likelihood
+from bayeswl.model import ModelSpace
+from bayeswl.priors import Circle, Uniform, uniform_pair_probability
+from bayeswl.results import load_result
+from bayeswl.sampling import run_nested
+from bayeswl.simulate import simulate
+
+from .conftest import REPO
+
+EVIDENCE_SIGMAS = 3.0  # |ln Z − analytic| < 3 logzerr
+
+
+class GaussianLogL:
+    """A normalised Gaussian likelihood over the free parameters (analytic evidence)."""
+
+    def __init__(self, mu, sigma):
+        self.mu, self.sigma = np.asarray(mu, float), np.asarray(sigma, float)
+
+    def batch(self, v):
+        z = (np.atleast_2d(v) - self.mu) / self.sigma
+        return -0.5 * np.sum(z**2, 1) - np.sum(np.log(np.sqrt(2 * np.pi) * self.sigma))
+
+    def __call__(self, v):
+        return float(self.batch(v)[0])
+
+
+def _two_mass_model(statement: bool):
+    halos = {
+        "main": {
+            "profile": "nfw",
+            "x": "fixed(0)",
+            "y": "fixed(0)",
+            "m200": "uniform(1, 11)",
+            "c200": "fixed(4)",
+        },
+        "sub1": {
+            "profile": "nfw",
+            "x": "fixed(0)",
+            "y": "fixed(49)",
+            "m200": "uniform(1, 11)",
+            "c200": "fixed(4)",
+        },
+    }
+    return model_from_dict(
+        {"halos": halos, "statements": ["main.m200 > sub1.m200"] if statement else []}
+    )
+
+
+SETTINGS = {"nlive": 300, "sample": "rwalk", "walks": 20, "dlogz": 0.01, "seed": 3}
+
+
+@pytest.mark.parametrize("statement", [False, True])
+def test_evidence_uniform_prior_gaussian_likelihood(statement):
+    space = ModelSpace(_two_mass_model(statement))
+    like = GaussianLogL([7.0, 4.0], [0.4, 0.4])  # 5.3σ from the line main = sub
+    run = run_nested(like, PriorTransform(space), space.ndim, SETTINGS, progress=False)
+    ev = corrected_evidence(run.logz, run.logzerr, space)
+    analytic = -np.log(10.0 * 10.0) - (np.log(0.5) if statement else 0.0)
+    assert abs(ev["logz"] - analytic) < EVIDENCE_SIGMAS * ev["logzerr"]
+
+
+def test_statement_prior_volume_is_analytic():
+    a, b = Uniform(0.5e14, 49e14), Uniform(0.5e13, 49e13)
+    # P(A > B): only A < 4.9e14 can lose; direct numerical integral as the independent check
+    grid = np.linspace(b.lo, b.hi, 200001)
+    p_num = np.trapezoid(1 - a.cdf(grid), grid) / (b.hi - b.lo)
+    assert uniform_pair_probability(a, b) == pytest.approx(p_num, rel=1e-8)
+    space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    log_v, err = space.log_prior_volume()
+    assert err == 0 and log_v == pytest.approx(np.log(p_num), rel=1e-8)
+    # the Monte Carlo route (used for several statements) agrees within its error
+    two = ModelSpace(load_model(REPO / "models/nfw_main_two_subs.yaml"))
+    lv2, err2 = two.log_prior_volume()
+    frac = 1 - a.cdf(grid)  # P(A > B1 and A > B2) = E_A[F_B(A)²]
+    ga = np.linspace(a.lo, a.hi, 400001)
+    exact2 = np.trapezoid(b.cdf(ga) ** 2, ga) / (a.hi - a.lo)
+    assert abs(np.exp(lv2) - exact2) < 4 * err2 * np.exp(lv2) + 1e-12
+    assert frac.size  # grid used
+
+
+def test_circle_prior_is_uniform_in_disc_and_normalised():
+    c = Circle(0.0, 49.0, 25.0)
+    u = np.random.default_rng(5).uniform(size=(40000, 2))
+    v = c.transform(u)
+    r2 = ((v[:, 0]) ** 2 + (v[:, 1] - 49) ** 2) / 25.0**2
+    assert stats.kstest(r2, "uniform").pvalue > 0.01
+    assert np.allclose(c.log_density(v), -np.log(np.pi * 625.0))
+    model = model_from_dict(
+        {
+            "halos": {
+                "main": {"profile": "sis", "position": "circle(0, 49, 25)", "m200": "fixed(1e14)"}
+            }
+        }
+    )
+    space = ModelSpace(model)
+    run = run_nested(
+        GaussianLogL([3.0, 50.0], [2.0, 2.0]), PriorTransform(space), 2, SETTINGS, progress=False
+    )
+    assert abs(run.logz + np.log(np.pi * 625.0)) < EVIDENCE_SIGMAS * run.logzerr
+
+
+@pytest.fixture(scope="module")
+def noisefree_fit(tmp_path_factory):
+    from bayeswl.config import load_field
+
+    cat = simulate(load_field(REPO / "runs/fields/baseline_noisefree.yaml"), 0)
+    model = load_model(REPO / "models/nfw_main_sub_noisefree.yaml")
+    out = tmp_path_factory.mktemp("nf") / "fit.h5"
+    return fit_catalogue(cat, model, out=out, nlive=50, progress=False)
+
+
+def test_noise_free_baseline_ml(noisefree_fit):
+    r = noisefree_fit
+    for halo in ("main", "sub1"):
+        for ax in ("x", "y"):
+            n = f"{halo}.{ax}"
+            assert abs(r.estimate(n, "ml") - r.truth[r.param_names.index(n)]) < 0.5
+        n = f"{halo}.m200"
+        assert r.estimate(n, "ml") == pytest.approx(r.truth[r.param_names.index(n)], rel=0.05)
+
+
+def test_result_file_readable_with_h5py_alone(noisefree_fit):
+    path = noisefree_fit.path
+    with h5py.File(path, "r") as f:
+        assert f.attrs["complete"] and f.attrs["format"] == "bayeswl-result"
+        names = [n.decode() for n in f["param_names"][()]]
+        assert names[:2] == ["main.x", "main.y"]
+        assert f["samples/params"].shape[1] == len(names)
+        for key in ("logl", "logwt", "logvol"):
+            assert f[f"samples/{key}"].shape[0] == f["samples/params"].shape[0]
+        prov = f["provenance"].attrs
+        assert "nfw_main_sub_noisefree" in prov["model_yaml"]
+        assert json.loads(prov["truth_json"])["sub1"]["y"] == 49.0
+        assert {"bayeswl_version", "dynesty_version", "numpy_version"} <= set(prov)
+    assert not list(path.parent.glob(".*.tmp")) and not list(path.parent.glob("*.ckpt"))
+
+
+def test_arviz_conversion(noisefree_fit):
+    import arviz as az
+
+    dt = noisefree_fit.to_arviz(seed=1)
+    post = dt["posterior"]
+    assert "sub1.y" in post.data_vars
+    s = az.summary(dt, kind="stats", sample_dims=["sample"])
+    w = noisefree_fit.weights()
+    j = noisefree_fit.param_names.index("sub1.y")
+    wmean = w @ noisefree_fit.samples["params"][:, j]
+    sd = noisefree_fit.estimates["std"][j]
+    assert abs(float(s.loc["sub1.y", "mean"]) - wmean) < 0.5 * sd
+    assert "lnL" in dt["sample_stats"].data_vars
+
+
+def test_incomplete_result_rejected(tmp_path, noisefree_fit):
+    bad = tmp_path / "bad.h5"
+    with h5py.File(bad, "w") as f:
+        f.attrs["format"] = "bayeswl-result"
+        f.attrs["complete"] = False
+    with pytest.raises(BayeswlInputError, match="incomplete"):
+        load_result(bad)
+
+
+def test_noisy_baseline_truth_in_95(make_field):
+    cat = simulate(make_field(), 2)
+    model = load_model(REPO / "models/nfw_main_sub.yaml")
+    r = fit_catalogue(cat, model, nlive=60, progress=False)
+    for n in ("main.x", "main.y", "sub1.x", "sub1.y"):
+        j = r.param_names.index(n)
+        lo, hi = r.estimates["ci95"][j]
+        assert lo <= r.truth[j] <= hi, n
+
+
+def _ln_b(cat, nlive=60):
+    a = fit_catalogue(
+        cat, load_model(REPO / "models/nfw_main_sub.yaml"), nlive=nlive, progress=False
+    )
+    b = fit_catalogue(
+        cat,
+        load_model(REPO / "models/nfw_main.yaml"),
+        nlive=nlive,
+        progress=False,
+        check_truth=False,
+    )
+    return a.logz - b.logz
+
+
+def test_bayes_factor_detects_strong_sub_halo(make_field):
+    f = make_field(
+        halos__sub1={"profile": "nfw", "x": 0, "y": 49, "m200": 2.5e14, "concentration": "maccio08"}
+    )
+    assert _ln_b(simulate(f, 0)) > 5
+
+
+def test_bayes_factor_without_sub_halo(make_field):
+    f = make_field(halos__sub1=None)
+    assert _ln_b(simulate(f, 0)) < 2
+
+
+def test_prior_excluding_truth_is_an_error(make_field):
+    cat = simulate(
+        make_field(
+            halos__sub1={
+                "profile": "nfw",
+                "x": 30,
+                "y": 80,
+                "m200": 8e13,
+                "concentration": "maccio08",
+            }
+        ),
+        0,
+    )
+    with pytest.raises(BayeswlInputError, match=r"halos\.sub1\.position: the prior excludes"):
+        fit_catalogue(cat, load_model(REPO / "models/nfw_main_sub.yaml"), nlive=20)
+
+
+def test_likelihood_never_nan_or_plus_inf(make_field):
+    cat = simulate(make_field(), 0)
+    model = load_model(REPO / "models/sie_main_sub.yaml")
+    space = ModelSpace(model)
+    like = build_likelihood(space, cat)
+    x0, y0 = float(cat["x"][0]), float(cat["y"][0])
+    pts = np.array(
+        [
+            [x0, y0, 8e14, 0.2, 10.0, 0.0, 49.0, 8e13],  # SIE centre exactly on a galaxy
+            [0.0, 0.0, 4.9e15, 0.49, 0.0, 0.0, 49.0, 4.9e14],  # huge mass: κ > 1 region
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 49.0, 0.0],  # massless
+        ]
+    )
+    ll = like.batch(pts)
+    assert not np.any(np.isnan(ll)) and not np.any(ll == np.inf)
+    nfw_space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    nfw_like = build_likelihood(nfw_space, cat)
+    ll2 = nfw_like.batch(
+        np.array(
+            [
+                [x0, y0, 4.9e15, 10.0, x0, y0 + 1e-9, 4.8e15, 10.0],
+                [0.0, 0.0, 0.0, 1.0, 0.0, 49.0, 0.0, 1.0],
+            ]
+        )
+    )
+    assert not np.any(np.isnan(ll2)) and not np.any(ll2 == np.inf)
+
+
+def test_same_seed_same_posterior(make_field):
+    cat = simulate(make_field(galaxies__field_size=100), 0)
+    model = load_model(REPO / "models/nfw_main.yaml")
+    a = fit_catalogue(cat, model, nlive=30, seed=4, progress=False, check_truth=False)
+    b = fit_catalogue(cat, model, nlive=30, seed=4, progress=False, check_truth=False)
+    assert np.array_equal(a.samples["params"], b.samples["params"]) and a.logz == b.logz
+    c = fit_catalogue(cat, model, nlive=30, seed=5, progress=False, check_truth=False)
+    assert not np.array_equal(a.samples["params"], c.samples["params"])
+
+
+def test_interrupted_fit_resumes(tmp_path, make_field):
+    from bayeswl.catalogue import write_catalogue
+
+    cat_path = write_catalogue(simulate(make_field(), 0), tmp_path / "cat.h5")
+    model_text = (
+        (REPO / "models/nfw_main_sub.yaml")
+        .read_text()
+        .replace("checkpoint_every: 60", "checkpoint_every: 0.5")
+    )
+    model_path = tmp_path / "m.yaml"
+    model_path.write_text(model_text)
+    out = tmp_path / "fit.h5"
+    cmd = [
+        sys.executable,
+        "-m",
+        "bayeswl.cli",
+        "fit",
+        str(cat_path),
+        "--model",
+        str(model_path),
+        "--out",
+        str(out),
+        "--nlive",
+        "60",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = tmp_path / "fit.h5.ckpt"
+    deadline = time.time() + 120
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    assert proc.poll() is None, "fit finished before it could be interrupted"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists() and not out.exists()
+    r = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    res = load_result(out)
+    assert np.isfinite(res.logz) and res.attrs["niter"] > 0
+    assert json.loads(res.provenance["sampler_json"])["nlive"] == 60
+    assert not ckpt.exists()
+    j = res.param_names.index("sub1.y")
+    assert abs(res.estimates["mean"][j] - 49) < 5 * res.estimates["std"][j]
+
+
+def test_results_doc_matches_schema():
+    from bayeswl.results import schema_markdown
+
+    assert schema_markdown() in (REPO / "docs/results.md").read_text()
