@@ -1,0 +1,91 @@
+"""``bayeswl batch``: run every missing task of a run and store each outcome as it arrives."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ..catalogue import write_catalogue
+from ..results import write_result
+from .executors import choose_executor
+from .runspec import RunSpec, load_run
+from .store import RunStore
+from .tasks import execute, make_tasks, task_payload
+
+
+def run_batch(
+    run: RunSpec,
+    out: Path,
+    *,
+    workers: int | None = None,
+    dask: str | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    keep_catalogues: bool = False,
+    nlive: int | None = None,
+) -> dict:
+    """Run the tasks of ``run`` not yet done in ``out``; return done/failed/total counts."""
+    store = RunStore(out)
+    store.open(run.text, run.source)
+    tasks = make_tasks(run)
+    store.register_tasks([t.key for t in tasks])
+    pending = [t for t in tasks if not store.is_done(t.key)]
+    if progress is None:
+        progress = sys.stderr.isatty()
+    failed = 0
+    bar = tqdm(
+        total=len(tasks),
+        initial=len(tasks) - len(pending),
+        disable=not progress,
+        unit="fit",
+        desc=run.name,
+        dynamic_ncols=True,
+    )
+    if pending:
+        executor = choose_executor(workers=workers, dask=dask, scheduler=scheduler)
+        try:
+            payloads = (
+                task_payload(run, t, keep_catalogue=keep_catalogues, nlive=nlive) for t in pending
+            )
+            for outcome in executor.run(execute, payloads):
+                key = outcome["key"]
+                if outcome["ok"]:
+                    if outcome.get("catalogue") is not None:
+                        cat = outcome["catalogue"]
+                        ckey = key.rsplit("/", 2)[0] + "/" + key.rsplit("/", 1)[1]
+                        write_catalogue(cat, store.catalogue_path(ckey))
+                    write_result(store.result_path(key), outcome["result"])
+                    store.clear_failure(key)
+                else:
+                    failed += 1
+                    store.record_failure(key, outcome["error"], outcome["traceback"])
+                bar.update(1)
+                bar.set_postfix(failed=failed)
+        finally:
+            executor.close()
+            bar.close()
+    else:
+        bar.close()
+    done = sum(store.is_done(t.key) for t in tasks)
+    return {"total": len(tasks), "done": done, "failed": failed, "ran": len(pending)}
+
+
+def run_batch_cli(a) -> int:
+    run = load_run(a.run).shrink(realisations=a.realisations, masses=a.masses, configs=a.configs)
+    summary = run_batch(
+        run,
+        Path(a.out),
+        workers=a.workers,
+        dask=a.dask,
+        scheduler=a.scheduler,
+        progress=False if a.quiet else None,
+        keep_catalogues=a.keep_catalogues,
+        nlive=a.nlive,
+    )
+    print(
+        f"{a.out}: {summary['done']}/{summary['total']} tasks done "
+        f"({summary['ran']} run now, {summary['failed']} failed)"
+    )
+    return 0 if summary["failed"] == 0 else 1

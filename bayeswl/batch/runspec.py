@@ -1,0 +1,222 @@
+"""Run files: the grid of a study (configurations × masses × realisations × models).
+
+A run YAML names a base field, per-configuration overrides of it (deep-merged), the main-halo
+masses (every other halo's m200 = ``mass_ratio`` × main, unless a configuration sets its own
+``mass_ratio`` or fixes a halo's ``m200``), the number of realisations, the models, overrides of
+the models, and a seed. With ``recentre_priors: true`` each model halo's position prior is centred
+on the true position of the field halo of the same name (as an X-ray position would be).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..config import field_from_dict, model_from_dict, read_yaml
+from ..errors import BayeswlInputError
+from ..model import ModelSpace
+from ..priors import Circle, Gaussian, parse_prior
+
+_RUN_KEYS = {
+    "name",
+    "description",
+    "seed",
+    "field",
+    "field_overrides",
+    "configs",
+    "masses",
+    "mass_ratio",
+    "realisations",
+    "models",
+    "model_overrides",
+    "recentre_priors",
+    "sampler",
+}
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """``base`` updated by ``over`` recursively; a ``None`` value in ``over`` deletes the key."""
+    out = copy.deepcopy(base)
+    for k, v in (over or {}).items():
+        if v is None:
+            out.pop(k, None)
+        elif isinstance(v, dict) and isinstance(out.get(k), dict) and not v.get("replace"):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(
+                {a: b for a, b in v.items() if a != "replace"} if isinstance(v, dict) else v
+            )
+    return out
+
+
+@dataclass
+class RunSpec:
+    """A validated run file."""
+
+    name: str
+    seed: int
+    field: dict
+    configs: dict[str, dict]
+    masses: list[float]
+    mass_ratio: float
+    realisations: int
+    models: dict[str, dict]  # model name → model mapping (overrides applied)
+    recentre_priors: bool
+    source: str
+    text: str
+    base_dir: Path = field(default_factory=Path)
+
+    def shrink(
+        self,
+        *,
+        realisations: int | None = None,
+        masses: list[float] | None = None,
+        configs: list[str] | None = None,
+    ) -> RunSpec:
+        """A smaller grid of the same study (command-line ``--realisations`` etc.)."""
+        out = copy.copy(self)
+        if realisations is not None:
+            out.realisations = int(realisations)
+        if masses is not None:
+            out.masses = [float(m) for m in masses]
+        if configs is not None:
+            unknown = [c for c in configs if c not in self.configs]
+            if unknown:
+                raise BayeswlInputError(
+                    f"unknown configuration; known: {', '.join(self.configs)}",
+                    source=self.source,
+                    key="--configs",
+                    value=unknown[0],
+                )
+            out.configs = {c: self.configs[c] for c in configs}
+        return out
+
+    def field_dict(self, config: str, mass: float) -> dict:
+        """The field mapping of one configuration at one main-halo mass."""
+        over = copy.deepcopy(self.configs[config])
+        ratio = float(over.pop("mass_ratio", self.mass_ratio))
+        d = deep_merge(self.field, over)
+        halos = d["halos"]
+        for i, (hname, h) in enumerate(halos.items()):
+            explicit = hname in (over.get("halos") or {}) and "m200" in over["halos"][hname]
+            if i == 0:
+                h["m200"] = float(mass)
+            elif not explicit:
+                h["m200"] = float(mass) * ratio
+        return d
+
+    def field_config(self, config: str, mass: float):
+        return field_from_dict(
+            self.field_dict(config, mass), source=f"{self.source} [{config}, m200={mass:.3g}]"
+        )
+
+    def model_dict(self, model: str, truth: dict) -> dict:
+        """The model mapping for a catalogue of known truth (position priors re-centred)."""
+        d = copy.deepcopy(self.models[model])
+        if self.recentre_priors:
+            for hname, h in d["halos"].items():
+                if hname not in truth:
+                    continue
+                tx, ty = truth[hname]["x"], truth[hname]["y"]
+                if "position" in h:
+                    p = parse_prior(h["position"])
+                    if isinstance(p, Circle):
+                        h["position"] = f"circle({tx!r}, {ty!r}, {p.radius!r})"
+                for ax, tv in (("x", tx), ("y", ty)):
+                    if isinstance(h.get(ax), str):
+                        p = parse_prior(h[ax])
+                        if isinstance(p, Gaussian):
+                            h[ax] = f"gaussian({tv!r}, {p.sigma!r})"
+        return d
+
+    def model_config(self, model: str, truth: dict):
+        d = self.model_dict(model, truth)
+        return model_from_dict(
+            d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
+        )
+
+
+def _resolve(base: Path, p: str) -> Path:
+    q = Path(p)
+    return q if q.is_absolute() else (base / q)
+
+
+def load_run(path: str | Path) -> RunSpec:
+    """Read and validate a run YAML; every model and every configuration is checked up front."""
+    path = Path(path)
+    src = str(path)
+    data = read_yaml(path)
+    for k in data:
+        if k not in _RUN_KEYS:
+            raise BayeswlInputError("unknown key", source=src, key=k)
+    for k in ("field", "models", "masses"):
+        if k not in data:
+            raise BayeswlInputError("missing key", source=src, key=k)
+    base = path.parent
+    fpath = _resolve(base, data["field"])
+    field_d = deep_merge(read_yaml(fpath), data.get("field_overrides") or {})
+    configs = data.get("configs") or {"default": {}}
+    if not isinstance(configs, dict):
+        raise BayeswlInputError(
+            "expected a mapping of name → overrides", source=src, key="configs", value=configs
+        )
+    masses = data["masses"]
+    if not isinstance(masses, list) or not masses:
+        raise BayeswlInputError("expected a non-empty list", source=src, key="masses", value=masses)
+    try:
+        masses = [float(m) for m in masses]
+    except (TypeError, ValueError):
+        raise BayeswlInputError(
+            "masses must be numbers [M_sun]", source=src, key="masses", value=masses
+        ) from None
+    models = {}
+    mlist = data["models"] if isinstance(data["models"], list) else [data["models"]]
+    for i, m in enumerate(mlist):
+        mp = _resolve(base, m)
+        md = read_yaml(mp)
+        md = deep_merge(md, data.get("model_overrides") or {})
+        if data.get("sampler"):
+            md = deep_merge(md, {"sampler": data["sampler"]})
+        name = str(md.get("name", mp.stem))
+        model_from_dict(md, source=f"{src} [models[{i}] = {m}]")  # validate now
+        models[name] = md
+    seed = data.get("seed", 0)
+    if not isinstance(seed, int) or seed < 0:
+        raise BayeswlInputError(
+            "seed must be a non-negative integer", source=src, key="seed", value=seed
+        )
+    nreal = data.get("realisations", 1)
+    if not isinstance(nreal, int) or nreal < 1:
+        raise BayeswlInputError(
+            "must be a positive integer", source=src, key="realisations", value=nreal
+        )
+    run = RunSpec(
+        name=str(data.get("name", path.stem)),
+        seed=seed,
+        field=field_d,
+        configs=configs,
+        masses=masses,
+        mass_ratio=float(data.get("mass_ratio", 0.1)),
+        realisations=nreal,
+        models=models,
+        recentre_priors=bool(data.get("recentre_priors", True)),
+        source=src,
+        text=path.read_text(),
+        base_dir=base,
+    )
+    for c in configs:  # every configuration must give a valid field whose truth the priors admit
+        for mass in (masses[0], masses[-1]):
+            fcfg = run.field_config(c, mass)
+            truth = fcfg.truth()
+            for mname in models:
+                try:
+                    ModelSpace(run.model_config(mname, truth)).check_truth(truth)
+                except BayeswlInputError as exc:
+                    raise BayeswlInputError(
+                        f"configuration {c!r} at m200={mass:.3g}: {exc}", source=src
+                    ) from None
+    return run

@@ -1,0 +1,137 @@
+"""Tasks of a run and the one function that executes a task, on any engine.
+
+A task is (configuration, main-halo mass, realisation, model). Its seeds derive from the run
+seed and its coordinates only, so a result does not depend on the worker count, the engine or the
+order of execution:
+
+* the field seed of (configuration, mass) = SeedSequence([run seed, crc32(config),
+  crc32(mass)]); the catalogue is realisation k of that field (shared by every model fitted to it,
+  so profile comparisons see the same catalogue);
+* the sampler seed = SeedSequence([run seed, crc32(config), crc32(mass), k, crc32(model)]).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+import zlib
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .runspec import RunSpec
+
+THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMBA_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+)
+
+
+def pin_threads() -> None:
+    """One BLAS/OpenMP/numba thread per worker (set before numpy loads in a fresh process)."""
+    for v in THREAD_VARS:
+        os.environ[v] = "1"
+
+
+def _crc(s: str) -> int:
+    return zlib.crc32(s.encode())
+
+
+def mass_label(mass: float) -> str:
+    return f"m{mass:.4g}".replace("+", "")
+
+
+@dataclass(frozen=True)
+class Task:
+    config: str
+    mass: float
+    realisation: int
+    model: str
+    field_seed: int
+    sampler_seed: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.config}/{mass_label(self.mass)}/{self.model}/r{self.realisation:04d}"
+
+    @property
+    def catalogue_key(self) -> str:
+        return f"{self.config}/{mass_label(self.mass)}/r{self.realisation:04d}"
+
+
+def field_seed(run_seed: int, config: str, mass: float) -> int:
+    ss = np.random.SeedSequence([run_seed, _crc(config), _crc(mass_label(mass))])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def sampler_seed(run_seed: int, config: str, mass: float, k: int, model: str) -> int:
+    ss = np.random.SeedSequence([run_seed, _crc(config), _crc(mass_label(mass)), k, _crc(model)])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def make_tasks(run: RunSpec) -> list[Task]:
+    return [
+        Task(c, m, k, mod, field_seed(run.seed, c, m), sampler_seed(run.seed, c, m, k, mod))
+        for c in run.configs
+        for m in run.masses
+        for k in range(run.realisations)
+        for mod in run.models
+    ]
+
+
+def task_payload(
+    run: RunSpec, task: Task, *, keep_catalogue: bool = False, nlive: int | None = None
+) -> dict:
+    """Everything a worker needs, as plain data (no file access on the worker)."""
+    field_d = run.field_dict(task.config, task.mass)
+    field_d["seed"] = task.field_seed
+    return {
+        "task": asdict(task),
+        "key": task.key,
+        "field": field_d,
+        "run": run,
+        "keep_catalogue": keep_catalogue,
+        "nlive": nlive,
+    }
+
+
+def execute(payload: dict) -> dict:
+    """Simulate the task's catalogue and fit its model; never raises (failures are returned)."""
+    from ..config import field_from_dict
+    from ..fit import fit_catalogue
+    from ..simulate import simulate
+
+    t = payload["task"]
+    try:
+        field = field_from_dict(payload["field"], source=f"task {payload['key']}")
+        table = simulate(field, t["realisation"])
+        run: RunSpec = payload["run"]
+        model = run.model_config(t["model"], table.meta["truth"])
+        res = fit_catalogue(
+            table, model, seed=t["sampler_seed"], nlive=payload["nlive"], progress=False
+        )
+        res.provenance.update(
+            {
+                "task_key": payload["key"],
+                "config": t["config"],
+                "main_mass": float(t["mass"]),
+                "model": t["model"],
+                "run_name": run.name,
+            }
+        )
+        return {
+            "key": payload["key"],
+            "ok": True,
+            "result": res,
+            "catalogue": table if payload["keep_catalogue"] else None,
+        }
+    except Exception as exc:  # a failing task is recorded, it does not stop the batch
+        return {
+            "key": payload["key"],
+            "ok": False,
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+        }

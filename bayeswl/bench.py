@@ -1,0 +1,229 @@
+"""``bayeswl bench``: speed figures with ratios to a baseline measured in the same run.
+
+* physics: reduced shear of two NFW halos at 889 galaxies for K = 1, 64, 1024 parameter sets,
+  batched (compiled kernel) vs a plain per-point numpy evaluation.
+* likelihood: ln L per parameter point (baseline 2-halo model), batched vs one point at a time
+  vs the numpy path.
+* fit: the baseline 2-halo NFW fit (nlive 500, dlogz 0.1 unless --quick): wall/CPU time,
+  ncall, µs per likelihood point, and the share of time spent in the likelihood.
+* batch: fits per hour of a shrunk study with 1 and 2 workers.
+
+Timings are medians of repeats; no number here is asserted by a test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _baseline():
+    from .config import load_field, load_model
+    from .likelihood import build_likelihood
+    from .model import ModelSpace
+    from .simulate import simulate
+
+    cat = simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0)
+    model = load_model(REPO / "models/nfw_main_sub.yaml")
+    space = ModelSpace(model)
+    return cat, model, space, build_likelihood(space, cat)
+
+
+def bench_physics(quick: bool) -> dict:
+    from .lensing import reduced_shear, total_kappa_gamma
+    from .profiles import nfw as nfw_mod
+
+    cat, _, space, _ = _baseline()
+    x, y = np.asarray(cat["x"]), np.asarray(cat["y"])
+    beta = float(space.geometry.beta(1.0))
+    rng = np.random.default_rng(0)
+    out = {"n_galaxies": int(x.size), "n_halos": 2, "rows": []}
+    for k in (1, 64, 1024):
+        theta = space.transform(rng.uniform(size=(k, space.ndim)))
+        halos = space.halos(theta)
+
+        def batched(halos=halos):
+            kap, gam = total_kappa_gamma(halos, x, y, beta, space.geometry)
+            return reduced_shear(kap, gam)
+
+        singles = [space.halos(theta[i : i + 1]) for i in range(k)]
+
+        def per_point(singles=singles):
+            old = nfw_mod.USE_COMPILED
+            nfw_mod.USE_COMPILED = False
+            try:
+                for h in singles:
+                    kap, gam = total_kappa_gamma(h, x, y, beta, space.geometry)
+                    reduced_shear(kap, gam)
+            finally:
+                nfw_mod.USE_COMPILED = old
+
+        batched()
+        reps = 3 if quick else (7 if k < 1024 else 3)
+        t_b = _median_time(batched, reps)
+        t_p = _median_time(per_point, 1 if k == 1024 else reps)
+        pairs = k * x.size * 2
+        out["rows"].append(
+            {
+                "K": k,
+                "us_per_set": 1e6 * t_b / k,
+                "ns_per_pair": 1e9 * t_b / pairs,
+                "reference_us_per_set": 1e6 * t_p / k,
+                "speedup_vs_reference": t_p / t_b,
+            }
+        )
+    return out
+
+
+def bench_likelihood(quick: bool) -> dict:
+    from .profiles import nfw as nfw_mod
+
+    _, _, space, like = _baseline()
+    rng = np.random.default_rng(1)
+    theta = space.transform(rng.uniform(size=(1024, space.ndim)))
+    like.batch(theta[:4])
+    reps = 3 if quick else 5
+    t_batch = _median_time(lambda: like.batch(theta), reps) / len(theta)
+    t_single = _median_time(lambda: [like(t) for t in theta[:256]], reps) / 256
+    nfw_mod.USE_COMPILED = False
+    try:
+        t_numpy = _median_time(lambda: [like(t) for t in theta[:256]], reps) / 256
+    finally:
+        nfw_mod.USE_COMPILED = True
+    pairs = like.e.size * len(space.config.halos)
+    return {
+        "us_per_point_batched": 1e6 * t_batch,
+        "us_per_point_single": 1e6 * t_single,
+        "us_per_point_numpy_reference": 1e6 * t_numpy,
+        "ns_per_pair_batched": 1e9 * t_batch / pairs,
+        "speedup_single_vs_numpy": t_numpy / t_single,
+    }
+
+
+class _CountingLike:
+    """Wraps a likelihood to time the share of a fit spent inside it."""
+
+    def __init__(self, like):
+        self.like, self.seconds, self.calls = like, 0.0, 0
+
+    def __call__(self, v):
+        t0 = time.perf_counter()
+        r = self.like(v)
+        self.seconds += time.perf_counter() - t0
+        self.calls += 1
+        return r
+
+    def batch(self, v):
+        t0 = time.perf_counter()
+        r = self.like.batch(v)
+        self.seconds += time.perf_counter() - t0
+        self.calls += len(v)
+        return r
+
+
+def bench_fit(quick: bool) -> dict:
+    from .fit import sampler_settings
+    from .likelihood import PriorTransform
+    from .sampling import run_nested
+
+    _, model, space, like = _baseline()
+    settings = sampler_settings(model, nlive=150 if quick else 500)
+    settings["dlogz"] = 0.1
+    counting = _CountingLike(like)
+    t0, c0 = time.perf_counter(), time.process_time()
+    run = run_nested(counting, PriorTransform(space), space.ndim, settings, progress=False)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {
+        "nlive": settings["nlive"],
+        "sample": settings["sample"],
+        "walks": settings["walks"],
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "ncall": run.ncall,
+        "logz": run.logz,
+        "logzerr": run.logzerr,
+        "us_per_call_total": 1e6 * wall / counting.calls,
+        "us_per_call_likelihood": 1e6 * counting.seconds / counting.calls,
+        "likelihood_share": counting.seconds / wall,
+    }
+
+
+def bench_batch(quick: bool) -> dict:
+    import tempfile
+
+    from .batch.driver import run_batch
+    from .batch.runspec import load_run
+
+    run = load_run(REPO / "runs/bench_batch.yaml")
+    out = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            summary = run_batch(run, Path(d), workers=workers, progress=False)
+            dt = time.perf_counter() - t0
+        out[f"workers_{workers}"] = {
+            "tasks": summary["done"],
+            "wall_s": dt,
+            "fits_per_hour": 3600 * summary["done"] / dt,
+        }
+    out["scaling_2_vs_1"] = out["workers_2"]["fits_per_hour"] / out["workers_1"]["fits_per_hour"]
+    out["cpu_count"] = os.cpu_count()
+    return out
+
+
+BENCHES = {
+    "physics": bench_physics,
+    "likelihood": bench_likelihood,
+    "fit": bench_fit,
+    "batch": bench_batch,
+}
+
+
+def _print(name: str, res: dict) -> None:
+    print(f"== {name}")
+    if name == "physics":
+        print(f"   {res['n_galaxies']} galaxies x {res['n_halos']} NFW halos")
+        for r in res["rows"]:
+            print(
+                f"   K={r['K']:>5}: {r['us_per_set']:9.1f} us/set {r['ns_per_pair']:7.1f} ns/pair"
+                f"   reference {r['reference_us_per_set']:9.1f} us/set"
+                f"   ratio {r['speedup_vs_reference']:.2f}x"
+            )
+        return
+    for k, v in res.items():
+        if isinstance(v, dict):
+            print(
+                f"   {k}: "
+                + ", ".join(
+                    f"{a}={b:.4g}" if isinstance(b, float) else f"{a}={b}" for a, b in v.items()
+                )
+            )
+        else:
+            print(f"   {k}: {v:.4g}" if isinstance(v, float) else f"   {k}: {v}")
+
+
+def run_bench(which: str, *, as_json: bool = False, quick: bool = False) -> int:
+    names = list(BENCHES) if which == "all" else [which]
+    results = {}
+    for n in names:
+        results[n] = BENCHES[n](quick)
+        if not as_json:
+            _print(n, results[n])
+    if as_json:
+        print(json.dumps(results, indent=2))
+    return 0
