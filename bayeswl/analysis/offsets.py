@@ -53,3 +53,42 @@ def halo_offsets(estimates: dict[str, dict[str, float]], truth: dict) -> dict:
             r, t = radial_tangential(dx, dy, er)
             out.setdefault(halo, {})[kind] = {"radial": float(r), "tangential": float(t)}
     return out
+
+
+def posterior_offsets(res) -> dict:
+    """Per halo of a result with a known truth: every estimator's (radial, tangential) offset,
+    the posterior std of each component, and whether the truth lies inside the central 68% and
+    95% credible intervals of each component (weighted nested samples)."""
+    from ..estimators import ESTIMATORS, weighted_quantile
+
+    truth = res.truth_fields()
+    if not truth:
+        return {}
+    e_r = radial_unit_vectors(truth)
+    w = res.weights()
+    params = res.samples["params"]
+    out = {}
+    for halo, er in e_r.items():
+        try:
+            jx, jy = res.param_names.index(f"{halo}.x"), res.param_names.index(f"{halo}.y")
+        except ValueError:
+            continue
+        dx = params[:, jx] - truth[halo]["x"]
+        dy = params[:, jy] - truth[halo]["y"]
+        r, t = radial_tangential(dx, dy, er)
+        entry = {"estimates": {}, "std": {}, "in68": {}, "in95": {}}
+        for kind in ESTIMATORS:
+            ex = res.estimates[kind][jx] - truth[halo]["x"]
+            ey = res.estimates[kind][jy] - truth[halo]["y"]
+            er_, et_ = radial_tangential(ex, ey, er)
+            entry["estimates"][kind] = {"radial": float(er_), "tangential": float(et_)}
+        for name, comp in (("radial", r), ("tangential", t)):
+            mean = w @ comp
+            entry["std"][name] = float(np.sqrt(max(w @ (comp - mean) ** 2, 0.0)))
+            lo68, hi68, lo95, hi95 = weighted_quantile(
+                comp, w, [0.15865525, 0.84134475, 0.02275013, 0.97724987]
+            )
+            entry["in68"][name] = bool(lo68 <= 0.0 <= hi68)
+            entry["in95"][name] = bool(lo95 <= 0.0 <= hi95)
+        out[halo] = entry
+    return out

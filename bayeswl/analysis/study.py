@@ -1,0 +1,287 @@
+"""From a run directory to the paper's numbers: one table of tasks, then every statistic.
+
+:func:`collect` reads each result file once into a light row (no samples kept);
+:func:`analyse` returns a plain dict (the content of ``report.json``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..estimators import ESTIMATORS
+from ..results import load_result
+from .bias import combine_configs, fit_bias_models, mean_and_error
+from .calibration import coverage
+from .evidence import bayes_factor
+from .forecast import BULLETICITY, clusters_needed, error_in_mean
+from .offsets import posterior_offsets
+
+DIRECTIONS = ("radial", "tangential")
+#: ln B above which a sub-halo counts as detected ("moderate" on the Jeffreys scale).
+DETECTION_LN_B = 2.5
+_FAMILY = {"nfw": "nfw", "pe_nfw": "nfw", "sis": "isothermal", "sie": "isothermal"}
+
+
+def collect(store) -> list[dict]:
+    rows = []
+    for key in store.done_keys():
+        res = load_result(store.result_path(key))
+        config, mass_label, model, real = key.split("/")
+        truth = res.truth_fields()
+        model_cfg = yaml.safe_load(res.provenance.get("model_yaml", "") or "{}") or {}
+        rows.append(
+            {
+                "key": key,
+                "config": config,
+                "mass": float(res.provenance.get("main_mass", math.nan)),
+                "model": model,
+                "realisation": int(real[1:]),
+                "logz": res.logz,
+                "logzerr": res.logzerr,
+                "truth": truth,
+                "halo_mass": {h: float(v["m200"]) for h, v in truth.items()},
+                "halos": posterior_offsets(res),
+                "model_main_profile": next(iter((model_cfg.get("halos") or {}).values()), {}).get(
+                    "profile"
+                ),
+                "n_model_halos": len(model_cfg.get("halos") or {}),
+                "ncall": int(res.attrs["ncall"]),
+                "runtime_s": float(res.attrs["runtime_s"]),
+            }
+        )
+    return rows
+
+
+def primary_model(rows: list[dict], store_root: Path) -> str:
+    """The first model of the run file (the one whose positions are studied)."""
+    models = sorted({r["model"] for r in rows})
+    try:
+        man = yaml.safe_load((store_root / "run.yaml").read_text())
+        listed = yaml.safe_load(man["run_yaml"]).get("models") or []
+        for m in listed:
+            stem = Path(m).stem
+            if stem in models:
+                return stem
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        pass
+    return max(
+        models,
+        key=lambda m: (max(r["n_model_halos"] for r in rows if r["model"] == m), -models.index(m)),
+    )
+
+
+def _x_axis(rows):
+    masses = sorted({r["mass"] for r in rows})
+    return ("mass", masses) if len(masses) > 1 else ("config", sorted({r["config"] for r in rows}))
+
+
+def delta_table(rows, halo, estimator, direction, xvar) -> list[dict]:
+    """δ per x value: per configuration mean ± error over realisations, then combined."""
+    groups: dict = defaultdict(lambda: defaultdict(list))
+    hmass: dict = defaultdict(list)
+    for r in rows:
+        if halo not in r["halos"]:
+            continue
+        x = r["mass"] if xvar == "mass" else r["config"]
+        groups[x][r["config"]].append(r["halos"][halo]["estimates"][estimator][direction])
+        hmass[x].append(r["halo_mass"].get(halo, math.nan))
+    out = []
+    for x in sorted(groups):
+        per_cfg = {c: mean_and_error(v) for c, v in sorted(groups[x].items())}
+        comb = combine_configs(
+            [m for m, _, _ in per_cfg.values()], [e for _, e, _ in per_cfg.values()]
+        )
+        out.append(
+            {
+                "x": x,
+                "halo_mass": float(np.nanmean(hmass[x])),
+                "n": int(sum(n for _, _, n in per_cfg.values())),
+                "per_config": {
+                    c: {"mean": m, "err": e, "n": n} for c, (m, e, n) in per_cfg.items()
+                },
+                **comb,
+            }
+        )
+    return out
+
+
+def analyse(rows: list[dict], store_root: Path) -> dict:
+    if not rows:
+        return {"n_tasks": 0}
+    prim = primary_model(rows, store_root)
+    prow = [r for r in rows if r["model"] == prim]
+    xvar, xs = _x_axis(prow)
+    halos = sorted({h for r in prow for h in r["halos"]}, key=lambda h: (h != "main", h))
+    out: dict = {
+        "n_tasks": len(rows),
+        "primary_model": prim,
+        "x_axis": xvar,
+        "x_values": xs,
+        "models": sorted({r["model"] for r in rows}),
+        "configs": sorted({r["config"] for r in rows}),
+        "halos": halos,
+        "ncall_median": float(np.median([r["ncall"] for r in rows])),
+        "cpu_s_median": float(np.median([r["runtime_s"] for r in rows])),
+    }
+    out["delta"] = {
+        h: {e: {d: delta_table(prow, h, e, d, xvar) for d in DIRECTIONS} for e in ESTIMATORS}
+        for h in halos
+    }
+    if xvar == "mass":
+        fits = {}
+        for h in halos:
+            fits[h] = {}
+            for e in ESTIMATORS:
+                fits[h][e] = {}
+                for d in DIRECTIONS:
+                    t = out["delta"][h][e][d]
+                    fits[h][e][d] = fit_bias_models(
+                        [p["halo_mass"] / 1e14 for p in t],
+                        [p["weighted"] for p in t],
+                        [p["weighted_err"] for p in t],
+                    )
+        out["bias_fits"] = fits
+        out["bias_fits_mass_unit"] = "1e14 M_sun (the halo's own M200)"
+    out["estimators"] = {
+        h: {e: {d: _bias_scatter(prow, h, e, d) for d in DIRECTIONS} for e in ESTIMATORS}
+        for h in halos
+    }
+    out["calibration"] = {
+        h: {
+            d: {
+                "68": coverage(r["halos"][h]["in68"][d] for r in prow if h in r["halos"]),
+                "95": coverage(r["halos"][h]["in95"][d] for r in prow if h in r["halos"]),
+            }
+            for d in DIRECTIONS
+        }
+        for h in halos
+    }
+    out["profile_comparison"] = _profile_comparison(rows, prim, xvar)
+    out["forecast"] = _forecast(prow, halos, xvar)
+    return out
+
+
+def _bias_scatter(rows, halo, estimator, direction) -> dict:
+    v = np.array(
+        [r["halos"][halo]["estimates"][estimator][direction] for r in rows if halo in r["halos"]]
+    )
+    m, e, n = mean_and_error(v)
+    return {
+        "bias": m,
+        "bias_err": e,
+        "scatter": float(v.std(ddof=1)) if n > 1 else math.nan,
+        "rms": float(np.sqrt(np.mean(v**2))) if n else math.nan,
+        "n": n,
+    }
+
+
+def _profile_comparison(rows, prim, xvar) -> dict:
+    by_cat: dict = defaultdict(dict)
+    for r in rows:
+        by_cat[(r["config"], r["mass"], r["realisation"])][r["model"]] = r
+    out = {}
+    for other in sorted({r["model"] for r in rows} - {prim}):
+        pairs = []
+        for (config, mass, real), models in sorted(by_cat.items()):
+            if prim not in models or other not in models:
+                continue
+            a, b = models[prim], models[other]
+            lnb, err = bayes_factor(a["logz"], a["logzerr"], b["logz"], b["logzerr"])
+            true_family = _FAMILY.get(next(iter(a["truth"].values()))["profile"])
+            pairs.append(
+                {
+                    "config": config,
+                    "mass": mass,
+                    "realisation": real,
+                    "ln_B": lnb,
+                    "ln_B_err": err,
+                    "true_family": true_family,
+                    "family_A": _FAMILY.get(a["model_main_profile"]),
+                    "family_B": _FAMILY.get(b["model_main_profile"]),
+                    "halos_A": a["n_model_halos"],
+                    "halos_B": b["n_model_halos"],
+                    "halos_true": len(a["truth"]),
+                }
+            )
+        if not pairs:
+            continue
+        lnb = np.array([p["ln_B"] for p in pairs])
+        kind = (
+            "sub-halo vs none"
+            if pairs[0]["halos_A"] > pairs[0]["halos_B"]
+            else "profile"
+            if pairs[0]["family_A"] != pairs[0]["family_B"]
+            else "other"
+        )
+        entry = {
+            "A": prim,
+            "B": other,
+            "kind": kind,
+            "n": len(pairs),
+            "mean_ln_B": float(lnb.mean()),
+            "fraction_favouring_A": float((lnb > 0).mean()),
+            "pairs": pairs,
+        }
+        if kind == "profile":
+            right = [(p["ln_B"] > 0) == (p["true_family"] == p["family_A"]) for p in pairs]
+            entry["fraction_preferring_true_profile"] = float(np.mean(right))
+        groups: dict = defaultdict(list)
+        for p in pairs:
+            groups[p["mass"] if xvar == "mass" else p["config"]].append(p["ln_B"])
+        entry["by_x"] = [
+            {
+                "x": x,
+                "mean_ln_B": float(np.mean(v)),
+                "n": len(v),
+                "detection_rate": float(np.mean(np.array(v) > DETECTION_LN_B)),
+            }
+            for x, v in sorted(groups.items())
+        ]
+        entry["detection_threshold_ln_B"] = DETECTION_LN_B
+        out[other] = entry
+    return out
+
+
+def _forecast(rows, halos, xvar) -> dict:
+    subs = [h for h in halos if h != "main"]
+    if not subs:
+        return {}
+    sub = subs[0]
+    groups: dict = defaultdict(list)
+    for r in rows:
+        if sub in r["halos"]:
+            groups[r["mass"] if xvar == "mass" else r["config"]].append(
+                r["halos"][sub]["estimates"]["ml"]["radial"]
+            )
+    n_grid = np.arange(1, 201)
+    per_x = []
+    for x, v in sorted(groups.items()):
+        v = np.asarray(v)
+        if v.size < 2:
+            continue
+        sigma = float(v.std(ddof=1))
+        per_x.append(
+            {
+                "x": x,
+                "sigma_single": sigma,
+                "n_realisations": int(v.size),
+                "clusters_for_3sigma": {
+                    k: clusters_needed(sigma, b) for k, b in BULLETICITY.items()
+                },
+                "error_in_mean_N": [float(e) for e in error_in_mean(sigma, n_grid)],
+            }
+        )
+    return {
+        "halo": sub,
+        "estimator": "ml",
+        "direction": "radial",
+        "cosmic_shear_arcsec": 0.7,
+        "bulleticity_arcsec": BULLETICITY,
+        "N": [int(n) for n in n_grid],
+        "per_x": per_x,
+    }

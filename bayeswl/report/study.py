@@ -1,0 +1,414 @@
+"""``bayeswl report DIR --out REPORT_DIR``: figures, report.md, report.html and report.json."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..analysis.study import DIRECTIONS, analyse, collect
+from ..batch.store import RunStore
+from ..errors import BayeswlInputError
+from ..estimators import ESTIMATORS
+from ..results import load_result
+from . import figures
+
+SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
+
+
+def _fmt(v, nd=2, sign=True):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    if not isinstance(v, float):
+        return str(v)
+    return f"{v:+.{nd}f}" if sign else f"{v:.{nd}f}"
+
+
+def _pm(v, e, nd=2):
+    return f"{_fmt(v, nd)} ± {_fmt(e, nd, sign=False)}"
+
+
+def _clean(obj):
+    """JSON-safe: NaN/inf → None, numpy → builtins."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _xlabel(a, x):
+    return f"{x / 1e14:.3g}e14" if a["x_axis"] == "mass" else str(x)
+
+
+def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
+    store = RunStore(run_dir)
+    if not (run_dir / "run.yaml").exists():
+        raise BayeswlInputError("not a bayeswl run directory", source=str(run_dir))
+    rows = collect(store)
+    if not rows:
+        raise BayeswlInputError("no finished task to report on yet", source=str(run_dir))
+    a = analyse(rows, run_dir)
+    status = store.status()
+    out.mkdir(parents=True, exist_ok=True)
+    figs = {}
+    figs["delta_ml"] = figures.delta_figure(a, out / "delta_ml.png", estimator="ml")
+    figs["delta_mean"] = figures.delta_figure(a, out / "delta_mean.png", estimator="mean")
+    figs["estimators"] = figures.estimator_figure(a, out / "estimators.png")
+    first = next(r for r in rows if r["model"] == a["primary_model"])
+    first_res = load_result(store.result_path(first["key"]))
+    figs["posterior_positions"] = figures.posterior_positions_figure(
+        first_res, out / "posterior_positions.png"
+    )
+    figs["pair"] = figures.pair_figure(first_res, out / "pair_positions.png")
+    if a["profile_comparison"]:
+        figs["bayes_factors"] = figures.bayes_factor_figure(
+            a["profile_comparison"], a["x_axis"], out / "bayes_factors.png"
+        )
+    if a["forecast"].get("per_x"):
+        figs["forecast"] = figures.forecast_figure(a["forecast"], a["x_axis"], out / "forecast.png")
+    import arviz as az
+
+    summ = az.summary(first_res.to_arviz(seed=0), kind="stats", sample_dims=["sample"])
+    report = {
+        "bayeswl_version": __version__,
+        "run_dir": str(run_dir),
+        "status": {k: v for k, v in status.items() if k != "failed_keys"},
+        "analysis": a,
+        "first_fit": {"key": first["key"], "arviz_summary": json.loads(summ.to_json())},
+        "figures": {k: v.name for k, v in figs.items()},
+    }
+    report = _clean(report)
+    (out / "report.json").write_text(json.dumps(report, indent=1))
+    blocks = _blocks(a, report, figs, summ)
+    (out / "report.md").write_text(_markdown(blocks))
+    (out / "report.html").write_text(_html(blocks))
+    return {"md": out / "report.md", "html": out / "report.html", "json": out / "report.json"}
+
+
+def _blocks(a, report, figs, summ) -> list[tuple]:
+    """The report as (kind, payload) blocks: h, p, table (header, rows), img (name, caption)."""
+    st = report["status"]
+    b: list[tuple] = [
+        ("h1", f"bayeswl report: {Path(report['run_dir']).name}"),
+        (
+            "p",
+            f"{st['done']}/{st['total']} tasks done, {st['failed']} failed. "
+            f"Models: {', '.join(a['models'])}; positions from "
+            f"{a['primary_model']}. Configurations: {', '.join(a['configs'])}. "
+            f"Median {a['ncall_median']:.0f} likelihood calls and "
+            f"{a['cpu_s_median']:.1f} CPU-s per fit.",
+        ),
+    ]
+    b.append(("h2", "Position bias δ (maximum likelihood)"))
+    b.append(
+        (
+            "p",
+            "δ = ⟨⟨r_meas − r_true⟩ over realisations⟩ over configurations, radial "
+            "(positive away from the cluster) and tangential; plain and inverse-variance "
+            "weighted means over configurations, errors in the mean.",
+        )
+    )
+    for h in a["halos"]:
+        rows = []
+        for i, p in enumerate(a["delta"][h]["ml"]["radial"]):
+            t = a["delta"][h]["ml"]["tangential"][i]
+            rows.append(
+                [
+                    _xlabel(a, p["x"]),
+                    p["n"],
+                    _pm(p["plain"], p["plain_err"]),
+                    _pm(p["weighted"], p["weighted_err"]),
+                    _pm(t["weighted"], t["weighted_err"]),
+                ]
+            )
+        b.append(
+            (
+                "table",
+                (
+                    f"{h}",
+                    [
+                        a["x_axis"],
+                        "n",
+                        "radial (plain)",
+                        "radial (weighted)",
+                        "tangential (weighted)",
+                    ],
+                    rows,
+                ),
+            )
+        )
+    b.append(
+        (
+            "img",
+            (
+                "delta_ml.png",
+                "δ against mass (or configuration), as the paper's Figs 3-9; "
+                "dashed: the constant-bias fit and its 1σ band.",
+            ),
+        )
+    )
+    b.append(("img", ("delta_mean.png", "The same with the posterior-mean estimator.")))
+    if "bias_fits" in a:
+        b.append(("h2", "Constant vs mass-dependent bias"))
+        rows = []
+        for h in a["halos"]:
+            for d in DIRECTIONS:
+                f = a["bias_fits"][h]["ml"][d]
+                if "constant" not in f:
+                    continue
+                rows.append(
+                    [
+                        h,
+                        d,
+                        f"{_fmt(f['constant']['a'])} ± {f['constant']['a_err']:.2f}",
+                        f"{f['constant']['reduced_chi2']:.2f}",
+                        f"{_fmt(f['linear']['b'], 3)} ± {f['linear']['b_err']:.3f}",
+                        f"{f['linear']['reduced_chi2']:.2f}",
+                        f"{f['delta_chi2']:.2f} (p={f['p_value_slope']:.2f})",
+                        f"{f['ln_B_constant_vs_linear']:+.2f}",
+                        f["preferred"],
+                    ]
+                )
+        b.append(
+            (
+                "table",
+                (
+                    "weighted fits δ = a and δ = a + b (m − m̄), m in 10¹⁴ M☉; "
+                    "ln B from Gaussian priors a ~ N(0, 2″²), b ~ N(0, (2″/Δm)²)",
+                    [
+                        "halo",
+                        "direction",
+                        "a (constant) [″]",
+                        "χ²_red",
+                        "b [″/10¹⁴ M☉]",
+                        "χ²_red (linear)",
+                        "Δχ²",
+                        "ln B (const/lin)",
+                        "preferred",
+                    ],
+                    rows,
+                ),
+            )
+        )
+    b.append(("h2", "Estimators"))
+    rows = []
+    for h in a["halos"]:
+        for e in ESTIMATORS:
+            r, t = (a["estimators"][h][e][d] for d in DIRECTIONS)
+            rows.append(
+                [
+                    h,
+                    e,
+                    _pm(r["bias"], r["bias_err"]),
+                    _fmt(r["scatter"], sign=False),
+                    _pm(t["bias"], t["bias_err"]),
+                    _fmt(t["scatter"], sign=False),
+                ]
+            )
+    b.append(
+        (
+            "table",
+            (
+                "bias and scatter of each estimator over every task [arcsec]",
+                [
+                    "halo",
+                    "estimator",
+                    "radial bias",
+                    "radial scatter",
+                    "tangential bias",
+                    "tangential scatter",
+                ],
+                rows,
+            ),
+        )
+    )
+    b.append(("img", ("estimators.png", "Bias of the ML, MAP, mean and median estimators.")))
+    b.append(("h2", "Calibration"))
+    rows = [
+        [
+            h,
+            d,
+            f"{c['68']['fraction']:.2f} ± {c['68']['error']:.2f}",
+            f"{c['95']['fraction']:.2f} ± {c['95']['error']:.2f}",
+            c["68"]["n"],
+        ]
+        for h in a["halos"]
+        for d, c in a["calibration"][h].items()
+    ]
+    b.append(
+        (
+            "table",
+            (
+                "fraction of realisations whose truth lies inside the central 68% and 95% "
+                "credible intervals (nominal 0.68 and 0.95)",
+                ["halo", "component", "68%", "95%", "n"],
+                rows,
+            ),
+        )
+    )
+    if a["profile_comparison"]:
+        b.append(("h2", "Model comparison"))
+        rows = []
+        for name, c in a["profile_comparison"].items():
+            extra = c.get("fraction_preferring_true_profile")
+            rows.append(
+                [
+                    f"{c['A']} vs {name}",
+                    c["kind"],
+                    c["n"],
+                    f"{c['mean_ln_B']:+.2f}",
+                    f"{c['fraction_favouring_A']:.2f}",
+                    "–" if extra is None else f"{extra:.2f}",
+                ]
+            )
+        b.append(
+            (
+                "table",
+                (
+                    "per-catalogue Bayes factors",
+                    [
+                        "comparison",
+                        "kind",
+                        "catalogues",
+                        "mean ln B",
+                        "fraction favouring A",
+                        "fraction preferring true profile",
+                    ],
+                    rows,
+                ),
+            )
+        )
+        for c in a["profile_comparison"].values():
+            if c["kind"] == "sub-halo vs none":
+                rows = [
+                    [
+                        _xlabel(a, p["x"]),
+                        p["n"],
+                        f"{p['mean_ln_B']:+.2f}",
+                        f"{p['detection_rate']:.2f}",
+                    ]
+                    for p in c["by_x"]
+                ]
+                b.append(
+                    (
+                        "table",
+                        (
+                            f"sub-halo detection rate (ln B > "
+                            f"{c['detection_threshold_ln_B']}) against {a['x_axis']}",
+                            [a["x_axis"], "n", "mean ln B", "detection rate"],
+                            rows,
+                        ),
+                    )
+                )
+        b.append(("img", ("bayes_factors.png", "ln B per catalogue against mass.")))
+    if a["forecast"].get("per_x"):
+        f = a["forecast"]
+        b.append(("h2", "How many clusters a bulleticity detection needs"))
+        rows = [
+            [
+                _xlabel(a, p["x"]),
+                f"{p['sigma_single']:.2f}",
+                p["clusters_for_3sigma"]["z=0.6"],
+                p["clusters_for_3sigma"]["z=0.3"],
+            ]
+            for p in f["per_x"]
+        ]
+        b.append(
+            (
+                "table",
+                (
+                    f"N for a 3σ detection: σ = scatter of the {f['halo']} ML radial "
+                    "offset, 0.7″ cosmic-shear scatter added in quadrature",
+                    [a["x_axis"], "σ single [″]", "N (2″, z=0.6)", "N (3.5″, z=0.3)"],
+                    rows,
+                ),
+            )
+        )
+        b.append(("img", ("forecast.png", "Error in the mean against N (the paper's Fig. 10).")))
+    b.append(("h2", f"One fit: {report['first_fit']['key']}"))
+    b.append(
+        (
+            "img",
+            (
+                "posterior_positions.png",
+                "Radial and tangential position posteriors; ML "
+                "solid, truth dotted (the paper's Fig. 2).",
+            ),
+        )
+    )
+    b.append(("img", ("pair_positions.png", "arviz pair plot of the positions.")))
+    cols = list(summ.columns)
+    b.append(
+        (
+            "table",
+            (
+                "arviz summary (equal-weight resample)",
+                ["parameter", *cols],
+                [[idx, *(f"{v:.4g}" for v in summ.loc[idx])] for idx in summ.index],
+            ),
+        )
+    )
+    return b
+
+
+def _markdown(blocks) -> str:
+    out = []
+    for kind, p in blocks:
+        if kind == "h1":
+            out.append(f"# {p}\n")
+        elif kind == "h2":
+            out.append(f"## {p}\n")
+        elif kind == "p":
+            out.append(f"{p}\n")
+        elif kind == "table":
+            cap, head, rows = p
+            out.append(f"*{cap}*\n")
+            out.append("| " + " | ".join(map(str, head)) + " |")
+            out.append("|" + "---|" * len(head))
+            out += ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+            out.append("")
+        elif kind == "img":
+            name, cap = p
+            out.append(f"![{cap}]({name})\n\n*{cap}*\n")
+    return "\n".join(out)
+
+
+def _html(blocks) -> str:
+    e = html.escape
+    out = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>bayeswl report</title>",
+        "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+        "table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #bbb;"
+        "padding:2px 6px;font-size:13px}img{max-width:100%}</style></head><body>",
+    ]
+    for kind, p in blocks:
+        if kind in ("h1", "h2"):
+            out.append(f"<{kind}>{e(p)}</{kind}>")
+        elif kind == "p":
+            out.append(f"<p>{e(p)}</p>")
+        elif kind == "table":
+            cap, head, rows = p
+            out.append(
+                f"<table><caption>{e(cap)}</caption><tr>"
+                + "".join(f"<th>{e(str(h))}</th>" for h in head)
+                + "</tr>"
+            )
+            out += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>" for r in rows]
+            out.append("</table>")
+        elif kind == "img":
+            name, cap = p
+            out.append(
+                f"<figure><img src='{e(name)}' alt='{e(cap)}'>"
+                f"<figcaption>{e(cap)}</figcaption></figure>"
+            )
+    out.append("</body></html>")
+    return "\n".join(out)

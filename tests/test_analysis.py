@@ -1,0 +1,158 @@
+"""Analysis: bias fits on synthetic δ(m), the forecast closed form, offsets, a rendered report."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bayeswl.analysis.bias import combine_configs, fit_bias_models, mean_and_error
+from bayeswl.analysis.calibration import coverage
+from bayeswl.analysis.forecast import clusters_needed, error_in_mean
+from bayeswl.analysis.offsets import halo_offsets, radial_tangential, radial_unit_vectors
+
+from .conftest import REPO
+
+MASSES = np.arange(1.0, 8.01, 0.5)  # 1e14 M_sun
+
+
+def _synthetic(a, b, err, seed):
+    rng = np.random.default_rng(seed)
+    e = np.full(MASSES.size, err)
+    return a + b * (MASSES - MASSES.mean()) + rng.normal(0, e), e
+
+
+def test_constant_bias_recovered_and_preferred():
+    n_ok = 0
+    for seed in range(20):
+        y, e = _synthetic(0.27, 0.0, 0.14, seed)
+        f = fit_bias_models(MASSES, y, e)
+        assert abs(f["constant"]["a"] - 0.27) < 4 * f["constant"]["a_err"]
+        n_ok += f["preferred"] == "constant"
+    assert n_ok >= 18  # Occam's razor prefers the constant for (nearly) every noise draw
+
+
+def test_slope_recovered_and_preferred():
+    y, e = _synthetic(0.3, 0.4, 0.1, 3)
+    f = fit_bias_models(MASSES, y, e)
+    lin = f["linear"]
+    assert abs(lin["b"] - 0.4) < 3 * lin["b_err"]
+    assert abs(lin["a"] - (0.3 + 0.4 * (lin["pivot"] - MASSES.mean()))) < 3 * lin["a_err"]
+    assert f["preferred"] == "linear" and f["p_value_slope"] < 1e-6
+    # the weighted constant fit is the inverse-variance mean, with the textbook error
+    assert f["constant"]["a"] == pytest.approx(np.mean(y))
+    assert f["constant"]["a_err"] == pytest.approx(0.1 / math.sqrt(MASSES.size))
+
+
+def test_combination_over_configurations():
+    m, e, n = mean_and_error([1.0, 2.0, 3.0, 4.0])
+    assert (m, n) == (2.5, 4) and e == pytest.approx(np.std([1, 2, 3, 4], ddof=1) / 2)
+    c = combine_configs([1.0, 3.0], [1.0, 0.5])
+    assert c["plain"] == 2.0 and c["plain_err"] == pytest.approx(math.sqrt(1.25) / 2)
+    assert c["weighted"] == pytest.approx((1 * 1 + 3 * 4) / 5)
+    assert c["weighted_err"] == pytest.approx(1 / math.sqrt(5))
+
+
+def test_forecast_closed_form():
+    n = np.arange(1, 201)
+    sigma = 3.0
+    assert np.allclose(error_in_mean(sigma, n), math.sqrt(9 + 0.49) / np.sqrt(n))
+    # 3σ detection of 2″: N ≥ 9 (σ² + 0.7²) / 4
+    assert clusters_needed(sigma, 2.0) == math.ceil(9 * 9.49 / 4)
+    assert error_in_mean(sigma, clusters_needed(sigma, 2.0)) <= 2.0 / 3
+    assert error_in_mean(sigma, clusters_needed(sigma, 2.0) - 1) > 2.0 / 3
+
+
+def test_radial_tangential_conventions():
+    truth = {"main": {"x": 0.0, "y": 0.0}, "sub1": {"x": 0.0, "y": 49.0}}
+    er = radial_unit_vectors(truth)
+    assert np.allclose(er["sub1"], [0, 1]) and np.allclose(er["main"], [0, 1])
+    # sub-halo measured 1″ further north (away) and 2″ west (x: −2 is +t for ê_t = (−1, 0))
+    off = halo_offsets(
+        {"ml": {"sub1.x": -2.0, "sub1.y": 50.0, "main.x": 0.0, "main.y": -1.0}}, truth
+    )
+    assert off["sub1"]["ml"] == {"radial": 1.0, "tangential": 2.0}
+    assert off["main"]["ml"]["radial"] == -1.0  # towards the south: away from the sub-halo
+    r, t = radial_tangential(1.0, 0.0, np.array([1.0, 0.0]))
+    assert (r, t) == (1.0, 0.0)
+
+
+def test_coverage_binomial():
+    c = coverage([True] * 68 + [False] * 32)
+    assert c["fraction"] == 0.68 and c["error"] == pytest.approx(math.sqrt(0.68 * 0.32 / 100))
+
+
+TINY = f"""
+name: tiny_report
+seed: 21
+field: {REPO}/runs/fields/baseline.yaml
+field_overrides:
+  galaxies: {{field_size: 120}}
+configs: {{circular: {{}}}}
+masses: [3.0e14, 5.5e14, 8.0e14]
+mass_ratio: 0.3
+realisations: 2
+models: [{REPO}/models/nfw_main_sub.yaml, {REPO}/models/nfw_main.yaml]
+sampler: {{nlive: 20}}
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_report(tmp_path_factory):
+    from bayeswl.batch.driver import run_batch
+    from bayeswl.batch.runspec import load_run
+    from bayeswl.report.study import build_report
+
+    d = tmp_path_factory.mktemp("rep")
+    (d / "run.yaml").write_text(TINY)
+    run_batch(load_run(d / "run.yaml"), d / "out", workers=1, progress=False)
+    paths = build_report(d / "out", d / "report")
+    return d / "report", paths
+
+
+def test_report_renders_with_valid_pngs(tiny_report):
+    import matplotlib.image as mpimg
+
+    out, paths = tiny_report
+    rep = json.loads(paths["json"].read_text())
+    assert set(rep["figures"]) >= {
+        "delta_ml",
+        "delta_mean",
+        "estimators",
+        "posterior_positions",
+        "pair",
+        "bayes_factors",
+        "forecast",
+    }
+    for name in rep["figures"].values():
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n"
+        img = mpimg.imread(out / name)
+        assert img.shape[0] > 100 and img.shape[1] > 100
+        assert (
+            f"({name})" in paths["md"].read_text() and f"src='{name}'" in paths["html"].read_text()
+        )
+
+
+def test_report_json_validates_against_schema(tiny_report):
+    import jsonschema
+
+    from bayeswl.report.study import SCHEMA_PATH
+
+    _, paths = tiny_report
+    rep = json.loads(paths["json"].read_text())
+    jsonschema.validate(rep, json.loads(SCHEMA_PATH.read_text()))
+    a = rep["analysis"]
+    assert a["n_tasks"] == 12 and a["x_axis"] == "mass" and a["primary_model"] == "nfw_main_sub"
+    assert a["profile_comparison"]["nfw_main"]["kind"] == "sub-halo vs none"
+    assert len(a["delta"]["sub1"]["ml"]["radial"]) == 3
+    # the report's δ is the plain mean of the per-task offsets (one configuration here)
+    assert "bias_fits" in a and a["bias_fits"]["sub1"]["ml"]["radial"]["n_points"] == 3
+
+
+def test_compare_run_directory(tiny_report):
+    from bayeswl.summary import compare_paths
+
+    out, _ = tiny_report
+    c = compare_paths([str(out.parent / "out")], models=["nfw_main_sub", "nfw_main"])
+    assert c["n"] == 6 and all("ln_B" in p for p in c["pairs"])
