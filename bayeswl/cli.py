@@ -98,7 +98,7 @@ def _cmd_compare(a) -> int:
 def _cmd_demo(a) -> int:
     from .demo import run_demo
 
-    return run_demo(Path(a.out), fast=a.fast)
+    return run_demo(Path(a.out), fast=a.fast, workers=a.workers)
 
 
 def _cmd_batch(a) -> int:
@@ -167,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="the README's main job: simulate → fit → report")
     s.add_argument("--out", default="out/demo")
-    s.add_argument("--fast", action="store_true", help="smaller nlive (for tests)")
+    s.add_argument("--fast", action="store_true", help="smaller nlive and study (for tests)")
+    s.add_argument("--workers", type=int, default=None, help="processes for the study")
     s.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("batch", help="run a declared study (grid of fits), resumable")

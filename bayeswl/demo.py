@@ -1,4 +1,4 @@
-"""The README's main job on the embedded defaults: simulate → fit → summarise → compare → report.
+"""The README's main job on the embedded defaults: simulate → fit → compare → study → report.
 
 Uses the shipped ``runs/fields/baseline.yaml`` and ``models/``; writes everything under ``out``.
 """
@@ -19,14 +19,14 @@ from .summary import compare, format_compare, format_summary, summarise
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_demo(out: Path, *, fast: bool = False) -> int:
-    """Run the demo; ``fast`` lowers nlive (used by the tests)."""
+def run_demo(out: Path, *, fast: bool = False, workers: int | None = None) -> int:
+    """Run the demo; ``fast`` lowers nlive and shrinks the study (used by the tests)."""
     t0 = time.time()
     out.mkdir(parents=True, exist_ok=True)
     field = load_field(REPO / "runs/fields/baseline.yaml")
     cat = simulate(field, 0)
     cat_path = write_catalogue(cat, out / "baseline_r0.h5")
-    print(f"[1/5] simulated {len(cat)} galaxies of field '{field.name}' → {cat_path}")
+    print(f"[1/6] simulated {len(cat)} galaxies of field '{field.name}' → {cat_path}")
 
     from .report.figures import shear_whiskers
 
@@ -37,7 +37,7 @@ def run_demo(out: Path, *, fast: bool = False) -> int:
         out=out / "baseline_shear.png",
         title="baseline: reduced shear at z_s = 1 (paper Fig. 1)",
     )
-    print(f"[2/5] whisker map → {png}")
+    print(f"[2/6] whisker map → {png}")
 
     nlive = 60 if fast else None
     results = {}
@@ -53,14 +53,29 @@ def run_demo(out: Path, *, fast: bool = False) -> int:
         )
         results[name] = res
         print(
-            f"[3/5] fitted {name}: ln Z = {res.logz:.2f} ± {res.logzerr:.2f} "
+            f"[3/6] fitted {name}: ln Z = {res.logz:.2f} ± {res.logzerr:.2f} "
             f"({res.attrs['ncall']} calls, {res.attrs['runtime_s']:.1f} CPU-s)"
         )
     summary = summarise(results["nfw_main_sub"])
     (out / "summary_nfw_main_sub.json").write_text(json.dumps(summary, indent=2))
-    print("[4/5] summary of the NFW + NFW fit:\n" + format_summary(summary))
+    print("[4/6] summary of the NFW + NFW fit:\n" + format_summary(summary))
     cmp = {"pairs": [compare(results["nfw_main_sub"], results["nfw_main"])]}
     (out / "compare.json").write_text(json.dumps(cmp, indent=2))
-    print("[5/5] sub-halo vs none: " + format_compare(cmp))
-    print(f"done in {time.time() - t0:.0f} s; open {out}/")
+    print("[5/6] sub-halo vs none: " + format_compare(cmp))
+
+    from .batch.driver import run_batch
+    from .batch.runspec import load_run
+    from .report.study import build_report
+
+    run = load_run(REPO / "runs/demo_study.yaml")
+    if fast:
+        run = run.shrink(realisations=1, masses=[4.0e14, 8.0e14])
+    study = run_batch(run, out / "study", workers=workers, progress=None)
+    paths = build_report(out / "study", out / "report")
+    print(
+        f"[6/6] small study ({study['done']} fits: {', '.join(run.configs)} x "
+        f"{len(run.masses)} masses x {run.realisations} realisations x {len(run.models)} "
+        f"models) → report {paths['html']}"
+    )
+    print(f"done in {time.time() - t0:.0f} s; open {paths['html']} (or {paths['md']})")
     return 0
