@@ -15,12 +15,24 @@ caustic of the transform) is mapped to −∞ rather than passed to the sampler 
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 
 import numpy as np
 
+from .config import MACCIO08
 from .lensing import delens_shape, total_kappa_gamma
 from .model import ModelSpace
+from .priors import Fixed
+from .profiles import R_MIN_ARCSEC
+from .profiles import _nfw_kernel as kernel
+
+#: Use the fused numba kernel for all-NFW/PE-NFW models (tests switch it off for the reference).
+USE_FUSED = kernel.HAVE_NUMBA
+_FUSED_PROFILES = {"nfw": kernel.NFW_CODE, "pe_nfw": kernel.PE_NFW_CODE}
+_KERNEL_PARAMS = ("x", "y", "m200", "c200", "ellipticity", "angle")
+
+_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
 
 #: Parameter points evaluated at once in :meth:`ShearLikelihood.batch` (memory ∝ chunk × N).
 CHUNK = 64
@@ -70,6 +82,108 @@ class ShearLikelihood:
 
 
 @dataclass
+class FusedNFWLikelihood(ShearLikelihood):
+    """The same ln L for models of NFW and pseudo-elliptical NFW halos, in one compiled loop.
+
+    Points are evaluated by :func:`bayeswl.profiles._nfw_kernel.nfw_family_loglike`; the radial
+    functions come from interpolation tables (relative error < 1e-9) unless ``exact``.
+    """
+
+    spec: np.ndarray = None
+    fixed: np.ndarray = None
+    consts: np.ndarray = None
+    statement_cols: tuple = ()
+    exact: bool = False
+
+    def batch(self, theta: np.ndarray) -> np.ndarray:
+        theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=np.float64)
+        out = np.empty(theta.shape[0])
+        fn = kernel.nfw_family_loglike_exact if self.exact else kernel.nfw_family_loglike
+        fn(
+            theta,
+            self.fixed,
+            self.spec,
+            self.consts,
+            self.x,
+            self.y,
+            self._e1,
+            self._e2,
+            self._beta,
+            kernel.tables(),
+            out,
+        )
+        for left, op, right in self.statement_cols:
+            out[~_OPS[op](theta[:, left], theta[:, right])] = -np.inf
+        return out
+
+    def __post_init__(self):
+        self._e1 = np.ascontiguousarray(self.e.real)
+        self._e2 = np.ascontiguousarray(self.e.imag)
+        self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
+
+
+def _fused(base: ShearLikelihood, *, exact: bool = False) -> FusedNFWLikelihood | None:
+    """The fused form of ``base``, or None when the model has other profiles or statements on
+    parameters that are not sampled."""
+    space = base.space
+    cfg = space.config
+    if not all(h.profile in _FUSED_PROFILES for h in cfg.halos):
+        return None
+    fixed: list[float] = []
+    spec = []
+    for h in cfg.halos:
+        row = [_FUSED_PROFILES[h.profile]]
+        for p in _KERNEL_PARAMS:
+            name = f"{h.name}.{p}"
+            prior = (
+                space.prior_of(name)
+                if p not in ("x", "y") or "position" not in h.priors
+                else h.priors["position"]
+            )
+            if name in space.names:
+                row.append(space.names.index(name))
+            elif p == "c200" and h.concentration_rule == MACCIO08:
+                row.append(kernel.DERIVED_MACCIO)
+            elif isinstance(prior, Fixed):
+                fixed.append(prior.value)
+                row.append(-(2 + len(fixed) - 1))
+            else:  # ellipticity and angle of a spherical NFW
+                fixed.append(0.0)
+                row.append(-(2 + len(fixed) - 1))
+        spec.append(row)
+    cols = []
+    for st in cfg.statements:
+        if st.left not in space.names or st.right not in space.names:
+            return None
+        cols.append((space.names.index(st.left), st.op, space.names.index(st.right)))
+    geo = space.geometry
+    consts = np.array(
+        [
+            geo.rho_crit,
+            geo.sigma_crit_inf,
+            geo.mpc_to_arcsec,
+            geo.h,
+            1.0 / base.sigma**2,
+            base.log_norm,
+            R_MIN_ARCSEC**2,
+        ]
+    )
+    return FusedNFWLikelihood(
+        space,
+        base.x,
+        base.y,
+        base.e,
+        base.beta,
+        base.sigma,
+        spec=np.array(spec, dtype=np.int64),
+        fixed=np.array(fixed + [0.0]),
+        consts=consts,
+        statement_cols=tuple(cols),
+        exact=exact,
+    )
+
+
+@dataclass
 class PriorTransform:
     """Picklable unit-cube transform of one point, for the sampler."""
 
@@ -101,4 +215,6 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
         beta = space.geometry.beta(np.asarray(table["z"], dtype=float)[use])
     else:
         beta = float(space.geometry.beta(float(spec.z_source)))
-    return ShearLikelihood(space, x, y, e, beta, spec.sigma)
+    base = ShearLikelihood(space, x, y, e, beta, spec.sigma)
+    fused = _fused(base) if USE_FUSED else None
+    return fused or base

@@ -34,6 +34,8 @@ class ModelSpace:
     config: ModelConfig
     names: list[str] = field(init=False)
     _blocks: list[_Block] = field(init=False, repr=False)
+    _groups: list = field(init=False, repr=False)
+    _joint: list = field(init=False, repr=False)
 
     def __post_init__(self):
         names, blocks = [], []
@@ -51,6 +53,21 @@ class ModelSpace:
                 blocks.append(_Block(prior, cols, targets))
         self.names = names
         self._blocks = blocks
+        # one vectorised call per 1-D prior class (a few numpy ops whatever D is); joint
+        # priors (circles) are applied block by block
+        groups: dict[type, list[_Block]] = {}
+        for b in blocks:
+            if len(b.cols) == 1:
+                groups.setdefault(type(b.prior), []).append(b)
+        self._groups = [
+            (
+                cls,
+                np.array([b.cols[0] for b in bs]),
+                [np.array(a) for a in zip(*(b.prior.args for b in bs), strict=True)],
+            )
+            for cls, bs in groups.items()
+        ]
+        self._joint = [b for b in blocks if len(b.cols) > 1]
 
     @property
     def ndim(self) -> int:
@@ -64,9 +81,10 @@ class ModelSpace:
         """Unit cube (K, D) → parameters (K, D)."""
         u = np.atleast_2d(u)
         v = np.empty_like(u, dtype=float)
-        for b in self._blocks:
-            if b.cols:
-                v[:, list(b.cols)] = b.prior.transform(u[:, list(b.cols)])
+        for cls, cols, args in self._groups:
+            v[:, cols] = cls.ppf(u[:, cols], *args)
+        for b in self._joint:
+            v[:, b.cols[0] : b.cols[-1] + 1] = b.prior.transform(u[:, b.cols[0] : b.cols[-1] + 1])
         return v
 
     def log_prior(self, v: np.ndarray) -> np.ndarray:

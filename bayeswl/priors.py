@@ -55,8 +55,16 @@ class Gaussian(Prior):
         if not self.sigma > 0:
             raise ValueError(f"sigma must be > 0, got {self.sigma}")
 
+    @staticmethod
+    def ppf(u, mu, sigma):
+        return mu + sigma * special.ndtri(u)
+
     def transform(self, u):
-        return self.mu + self.sigma * special.ndtri(u)
+        return self.ppf(u, self.mu, self.sigma)
+
+    @property
+    def args(self):
+        return (self.mu, self.sigma)
 
     def log_density(self, v):
         return stats.norm.logpdf(v[:, 0], self.mu, self.sigma)
@@ -71,8 +79,16 @@ class Uniform(Prior):
         if not self.lo < self.hi:
             raise ValueError(f"needs lo < hi, got lo={self.lo:g}, hi={self.hi:g}")
 
+    @staticmethod
+    def ppf(u, lo, hi):
+        return lo + (hi - lo) * u
+
     def transform(self, u):
-        return self.lo + (self.hi - self.lo) * u
+        return self.ppf(u, self.lo, self.hi)
+
+    @property
+    def args(self):
+        return (self.lo, self.hi)
 
     def log_density(self, v):
         inside = (v[:, 0] >= self.lo) & (v[:, 0] <= self.hi)
@@ -95,8 +111,16 @@ class LogUniform(Prior):
         if not 0 < self.lo < self.hi:
             raise ValueError(f"needs 0 < lo < hi, got lo={self.lo:g}, hi={self.hi:g}")
 
+    @staticmethod
+    def ppf(u, lo, hi):
+        return lo * (hi / lo) ** u
+
     def transform(self, u):
-        return self.lo * (self.hi / self.lo) ** u
+        return self.ppf(u, self.lo, self.hi)
+
+    @property
+    def args(self):
+        return (self.lo, self.hi)
 
     def log_density(self, v):
         return stats.loguniform.logpdf(v[:, 0], self.lo, self.hi)

@@ -274,7 +274,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     model_text = (
         (REPO / "models/nfw_main_sub.yaml")
         .read_text()
-        .replace("checkpoint_every: 60", "checkpoint_every: 0.5")
+        .replace("checkpoint_every: 60", "checkpoint_every: 0.2")
     )
     model_path = tmp_path / "m.yaml"
     model_path.write_text(model_text)
@@ -290,7 +290,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
         "--out",
         str(out),
         "--nlive",
-        "60",
+        "400",
         "--quiet",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -298,7 +298,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     deadline = time.time() + 120
     while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.1)
-    time.sleep(1.0)
+    time.sleep(0.3)
     assert proc.poll() is None, "fit finished before it could be interrupted"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -307,7 +307,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     assert r.returncode == 0, r.stderr
     res = load_result(out)
     assert np.isfinite(res.logz) and res.attrs["niter"] > 0
-    assert json.loads(res.provenance["sampler_json"])["nlive"] == 60
+    assert json.loads(res.provenance["sampler_json"])["nlive"] == 400
     assert not ckpt.exists()
     j = res.param_names.index("sub1.y")
     assert abs(res.estimates["mean"][j] - 49) < 5 * res.estimates["std"][j]

@@ -111,13 +111,12 @@ def test_batch_axis_equals_loop(geo):
 
 
 def test_compiled_and_numpy_paths_agree(geo, monkeypatch):
-    x = np.concatenate([np.geomspace(1e-3, 50, 2000), 1 + np.linspace(-0.02, 0.02, 401)])
+    x = np.concatenate([np.geomspace(1e-7, 50, 2000), 1 + np.linspace(-0.02, 0.02, 401)])
     f_c, h_c = nfw_mod.nfw_f_h(x)
     monkeypatch.setattr(nfw_mod, "USE_COMPILED", False)
     f_n, h_n = nfw_mod.nfw_f_h(x)
     assert np.allclose(f_c, f_n, rtol=1e-12, atol=0)
-    # h = F + ln(X/2) cancels at small X (h ≈ X² ln(2/X)/2): both paths round differently
-    assert np.allclose(h_c, h_n, rtol=1e-8, atol=0)
+    assert np.allclose(h_c, h_n, rtol=1e-11, atol=0)
 
 
 def test_continuity_through_x_equal_one():

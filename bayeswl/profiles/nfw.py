@@ -8,7 +8,7 @@ With X = θ/θ_s, θ_s = r_s/D_l, r_s = r200c/c200 and κ_s = δ_c ρ_c r_s / Σ
 
 with F(X) = arccosh(1/X)/√(1−X²) (X < 1), 1 (X = 1), arccos(1/X)/√(X²−1) (X > 1), and
 δ_c = (200/3) c³ / [ln(1+c) − c/(1+c)]. Near X = 1, f and F use Taylor series (|X−1| < 1e-2,
-error < 1e-11) to avoid the 0/0 of the closed forms.
+error < 1e-11) to avoid the 0/0 of the closed forms, and h a small-X series below X = 1e-2.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from .base import HaloProfile, batch_params, offsets, register, tangential_to_co
 #: Use the numba kernel for f and h; tests switch it off to check the numpy path.
 USE_COMPILED = HAVE_NUMBA
 _SERIES_BAND = 1e-2
+#: below this X, h(X) uses its small-X series
+SMALL_X = 1e-2
 _F_SERIES = (1.0, -2.0 / 3.0, 7.0 / 15.0, -12.0 / 35.0, 83.0 / 315.0, -146.0 / 693.0)
 _f_SERIES = (1.0 / 3.0, -2.0 / 5.0, 13.0 / 35.0, -20.0 / 63.0, 61.0 / 231.0)
 
@@ -55,9 +57,23 @@ def nfw_f(x: np.ndarray) -> np.ndarray:
 
 
 def nfw_h(x: np.ndarray) -> np.ndarray:
-    """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X²."""
+    """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X².
+
+    For X < 1e-2 the two terms cancel (h ≈ X² ln(2/X)/2), so the series
+    h = X²(L/2 − 1/4) + X⁴(3L/8 − 7/32) + X⁶(5L/16 − 37/192), L = ln(2/X), is used (relative
+    error < 1e-12).
+    """
     x = np.asarray(x, dtype=float)
-    return nfw_F(x) + np.log(x / 2.0)
+    small = x < SMALL_X
+    with np.errstate(invalid="ignore", divide="ignore"):
+        big_l = np.log(2.0 / x)
+        x2 = x * x
+        series = x2 * (
+            big_l / 2.0
+            - 0.25
+            + x2 * (3.0 * big_l / 8.0 - 7.0 / 32.0 + x2 * (5.0 * big_l / 16.0 - 37.0 / 192.0))
+        )
+    return np.where(small, series, nfw_F(x) + np.log(x / 2.0))
 
 
 def nfw_f_h(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
