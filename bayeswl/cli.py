@@ -122,6 +122,37 @@ def _cmd_report(a) -> int:
     return 0
 
 
+def _cmd_bulleticity(a) -> int:
+    from .bulleticity import run_bulleticity
+
+    res = run_bulleticity(
+        Path(a.clusters),
+        Path(a.out),
+        workers=a.workers,
+        dask=a.dask,
+        scheduler=a.scheduler,
+        nlive=a.nlive,
+        progress=False if a.quiet else None,
+    )
+    if res["stack"]:
+        s = res["stack"]["ml"]
+        print(
+            f"{len(res['subhalos'])} sub-halos in {res['fits']['done']} clusters: "
+            f'<b_r> = {s["b_r"]["weighted"]:+.2f} ± {s["b_r"]["weighted_err"]:.2f}" '
+            f"({s['b_r']['significance']:.1f} sigma), <b_t> = {s['b_t']['weighted']:+.2f} ± "
+            f'{s["b_t"]["weighted_err"]:.2f}" (ML); report in {Path(a.out) / "report"}'
+        )
+    return 0 if res["fits"]["failed"] == 0 else 1
+
+
+def _cmd_make_sample(a) -> int:
+    from .bullet_sample import make_sample
+
+    path = make_sample(Path(a.out), n=a.n, offset=a.offset, seed=a.seed)
+    print(f'{path}: {a.n} simulated clusters with a {a.offset}" radial offset')
+    return 0
+
+
 def _cmd_bench(a) -> int:
     from .bench import run_bench
 
@@ -193,6 +224,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("dir")
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_report)
+
+    s = sub.add_parser("bulleticity", help="fit real clusters and stack gas - DM offsets")
+    s.add_argument("clusters", help="cluster file (YAML)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--workers", type=int, default=None)
+    s.add_argument("--dask", choices=["local"], default=None)
+    s.add_argument("--scheduler", default=None)
+    s.add_argument("--nlive", type=int, default=None)
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=_cmd_bulleticity)
+
+    s = sub.add_parser("make-bullet-sample", help="simulated clusters on the sky (FITS, RA/Dec)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--n", type=int, default=30)
+    s.add_argument("--offset", type=float, default=2.0, help="gas - DM radial offset [arcsec]")
+    s.add_argument("--seed", type=int, default=2013)
+    s.set_defaults(func=_cmd_make_sample)
 
     s = sub.add_parser("bench", help="benchmarks: physics, likelihood, fit, batch")
     s.add_argument(

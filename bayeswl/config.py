@@ -265,6 +265,8 @@ class LikelihoodSpec(_Strict):
     sigma_shape: float = Field(0.0, ge=0, lt=1)
     z_source: float | Literal["per_galaxy"] = 1.0
     exclude_members: bool = False
+    #: use a catalogue's per-galaxy ``sigma_e`` (added to sigma_int) or ``sigma_total`` columns
+    use_shape_errors: bool = True
 
     @property
     def sigma(self) -> float:

@@ -47,7 +47,7 @@ class ShearLikelihood:
     y: np.ndarray
     e: np.ndarray  # complex observed χ ellipticities
     beta: np.ndarray | float
-    sigma: float
+    sigma: np.ndarray | float  # per component, scalar or per galaxy (N,)
 
     @property
     def n_components(self) -> int:
@@ -55,7 +55,8 @@ class ShearLikelihood:
 
     @property
     def log_norm(self) -> float:
-        return -0.5 * self.n_components * float(np.log(2.0 * np.pi * self.sigma**2))
+        s2 = np.broadcast_to(np.asarray(self.sigma, dtype=float) ** 2, self.e.shape)
+        return -float(np.sum(np.log(2.0 * np.pi * s2)))  # two components per galaxy
 
     def chi2(self, theta: np.ndarray) -> np.ndarray:
         """χ² of the de-lensed shapes, shape (K,), for points (K, D)."""
@@ -64,7 +65,7 @@ class ShearLikelihood:
             self.space.halos(theta), self.x, self.y, self.beta, self.space.geometry
         )
         e_s = delens_shape(self.e[None, :], gamma, 1.0 - kappa)
-        return np.sum(e_s.real**2 + e_s.imag**2, axis=1) / self.sigma**2
+        return np.sum((e_s.real**2 + e_s.imag**2) / np.asarray(self.sigma) ** 2, axis=1)
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :data:`CHUNK`."""
@@ -109,6 +110,7 @@ class FusedNFWLikelihood(ShearLikelihood):
             self._e1,
             self._e2,
             self._beta,
+            self._inv_s2,
             kernel.tables(),
             out,
         )
@@ -120,6 +122,8 @@ class FusedNFWLikelihood(ShearLikelihood):
         self._e1 = np.ascontiguousarray(self.e.real)
         self._e2 = np.ascontiguousarray(self.e.imag)
         self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
+        sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
+        self._inv_s2 = 1.0 / sig**2
 
 
 def _fused(base: ShearLikelihood, *, exact: bool = False) -> FusedNFWLikelihood | None:
@@ -163,7 +167,6 @@ def _fused(base: ShearLikelihood, *, exact: bool = False) -> FusedNFWLikelihood 
             geo.sigma_crit_inf,
             geo.mpc_to_arcsec,
             geo.h,
-            1.0 / base.sigma**2,
             base.log_norm,
             R_MIN_ARCSEC**2,
         ]
@@ -215,6 +218,11 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
         beta = space.geometry.beta(np.asarray(table["z"], dtype=float)[use])
     else:
         beta = float(space.geometry.beta(float(spec.z_source)))
-    base = ShearLikelihood(space, x, y, e, beta, spec.sigma)
+    sigma: np.ndarray | float = spec.sigma
+    if spec.use_shape_errors and "sigma_total" in table.colnames:
+        sigma = np.asarray(table["sigma_total"], dtype=float)[use]
+    elif spec.use_shape_errors and "sigma_e" in table.colnames:
+        sigma = np.hypot(spec.sigma_int, np.asarray(table["sigma_e"], dtype=float)[use])
+    base = ShearLikelihood(space, x, y, e, beta, sigma)
     fused = _fused(base) if USE_FUSED else None
     return fused or base

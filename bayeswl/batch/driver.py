@@ -29,47 +29,69 @@ def run_batch(
     """Run the tasks of ``run`` not yet done in ``out``; return done/failed/total counts."""
     store = RunStore(out)
     store.open(run.text, run.source)
-    tasks = make_tasks(run)
-    store.register_tasks([t.key for t in tasks])
-    pending = [t for t in tasks if not store.is_done(t.key)]
+    tasks = {t.key: t for t in make_tasks(run)}
+    return run_tasks(
+        store,
+        list(tasks),
+        execute,
+        lambda key: task_payload(run, tasks[key], keep_catalogue=keep_catalogues, nlive=nlive),
+        workers=workers,
+        dask=dask,
+        scheduler=scheduler,
+        progress=progress,
+        desc=run.name,
+    )
+
+
+def run_tasks(
+    store: RunStore,
+    keys: list[str],
+    fn,
+    make_payload,
+    *,
+    workers=None,
+    dask=None,
+    scheduler=None,
+    progress=None,
+    desc: str = "",
+) -> dict:
+    """Run ``fn(make_payload(key))`` for every key without a result; store each outcome."""
+    store.register_tasks(keys)
+    pending = [k for k in keys if not store.is_done(k)]
     if progress is None:
         progress = sys.stderr.isatty()
     failed = 0
     bar = tqdm(
-        total=len(tasks),
-        initial=len(tasks) - len(pending),
+        total=len(keys),
+        initial=len(keys) - len(pending),
         disable=not progress,
         unit="fit",
-        desc=run.name,
+        desc=desc,
         dynamic_ncols=True,
     )
-    if pending:
-        executor = choose_executor(workers=workers, dask=dask, scheduler=scheduler)
-        try:
-            payloads = (
-                task_payload(run, t, keep_catalogue=keep_catalogues, nlive=nlive) for t in pending
-            )
-            for outcome in executor.run(execute, payloads):
-                key = outcome["key"]
-                if outcome["ok"]:
-                    if outcome.get("catalogue") is not None:
-                        cat = outcome["catalogue"]
-                        ckey = key.rsplit("/", 2)[0] + "/" + key.rsplit("/", 1)[1]
-                        write_catalogue(cat, store.catalogue_path(ckey))
-                    write_result(store.result_path(key), outcome["result"])
-                    store.clear_failure(key)
-                else:
-                    failed += 1
-                    store.record_failure(key, outcome["error"], outcome["traceback"])
-                bar.update(1)
-                bar.set_postfix(failed=failed)
-        finally:
-            executor.close()
-            bar.close()
-    else:
+    try:
+        if pending:
+            executor = choose_executor(workers=workers, dask=dask, scheduler=scheduler)
+            try:
+                for outcome in executor.run(fn, (make_payload(k) for k in pending)):
+                    key = outcome["key"]
+                    if outcome["ok"]:
+                        if outcome.get("catalogue") is not None:
+                            ckey = key.rsplit("/", 2)[0] + "/" + key.rsplit("/", 1)[1]
+                            write_catalogue(outcome["catalogue"], store.catalogue_path(ckey))
+                        write_result(store.result_path(key), outcome["result"])
+                        store.clear_failure(key)
+                    else:
+                        failed += 1
+                        store.record_failure(key, outcome["error"], outcome["traceback"])
+                    bar.update(1)
+                    bar.set_postfix(failed=failed)
+            finally:
+                executor.close()
+    finally:
         bar.close()
-    done = sum(store.is_done(t.key) for t in tasks)
-    return {"total": len(tasks), "done": done, "failed": failed, "ran": len(pending)}
+    done = sum(store.is_done(k) for k in keys)
+    return {"total": len(keys), "done": done, "failed": failed, "ran": len(pending)}
 
 
 def run_batch_cli(a) -> int:

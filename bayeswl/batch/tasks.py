@@ -101,7 +101,6 @@ def task_payload(
 def execute(payload: dict) -> dict:
     """Simulate the task's catalogue and fit its model; never raises (failures are returned)."""
     from ..config import field_from_dict
-    from ..fit import fit_catalogue
     from ..simulate import simulate
 
     t = payload["task"]
@@ -110,28 +109,47 @@ def execute(payload: dict) -> dict:
         table = simulate(field, t["realisation"])
         run: RunSpec = payload["run"]
         model = run.model_config(t["model"], table.meta["truth"])
-        res = fit_catalogue(
-            table, model, seed=t["sampler_seed"], nlive=payload["nlive"], progress=False
-        )
-        res.provenance.update(
-            {
-                "task_key": payload["key"],
-                "config": t["config"],
-                "main_mass": float(t["mass"]),
-                "model": t["model"],
-                "run_name": run.name,
-            }
-        )
-        return {
-            "key": payload["key"],
-            "ok": True,
-            "result": res,
-            "catalogue": table if payload["keep_catalogue"] else None,
+        extra = {
+            "config": t["config"],
+            "main_mass": float(t["mass"]),
+            "model": t["model"],
+            "run_name": run.name,
         }
+        return fit_outcome(payload, table, model, t["sampler_seed"], extra)
     except Exception as exc:  # a failing task is recorded, it does not stop the batch
-        return {
-            "key": payload["key"],
-            "ok": False,
-            "error": f"{type(exc).__name__}: {exc}",
-            "traceback": traceback.format_exc(),
-        }
+        return failure(payload, exc)
+
+
+def execute_observed(payload: dict) -> dict:
+    """Fit a model to a catalogue carried in the payload (real data); never raises."""
+    from ..config import model_from_dict
+
+    try:
+        model = model_from_dict(
+            payload["model"], source=f"task {payload['key']}", text=payload["model_text"]
+        )
+        return fit_outcome(payload, payload["table"], model, payload["seed"], payload["extra"])
+    except Exception as exc:
+        return failure(payload, exc)
+
+
+def fit_outcome(payload: dict, table, model, seed: int, extra: dict) -> dict:
+    from ..fit import fit_catalogue
+
+    res = fit_catalogue(table, model, seed=seed, nlive=payload.get("nlive"), progress=False)
+    res.provenance.update({"task_key": payload["key"], **extra})
+    return {
+        "key": payload["key"],
+        "ok": True,
+        "result": res,
+        "catalogue": table if payload.get("keep_catalogue") else None,
+    }
+
+
+def failure(payload: dict, exc: Exception) -> dict:
+    return {
+        "key": payload["key"],
+        "ok": False,
+        "error": f"{type(exc).__name__}: {exc}",
+        "traceback": traceback.format_exc(),
+    }

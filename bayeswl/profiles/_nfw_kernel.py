@@ -157,22 +157,21 @@ def _make_kernel(radial):
     numba inlining them and costs a factor 2.5.
     """
 
-    def nfw_family_loglike(theta, fixed, spec, consts, x, y, e1, e2, beta, tables, out):
+    def nfw_family_loglike(theta, fixed, spec, consts, x, y, e1, e2, beta, inv_s2, tables, out):
         """ln L for K points ``theta`` (K, D) of an NFW/PE-NFW model, written to ``out``.
 
         ``spec`` (H, 7) int: halo type, then for x, y, m200, c200, ellipticity, angle the
         column of theta (≥ 0), ``DERIVED_MACCIO`` (c200 from m200) or −(2 + index into
         ``fixed``).
         """
-        # consts: rho_crit, sigma_crit_inf, mpc_to_arcsec, h, inv_sigma2, log_norm, r_min²
-        rho_c, sig_inf, mpc2as, hub, inv_s2, log_norm, rmin2 = (
+        # consts: rho_crit, sigma_crit_inf, mpc_to_arcsec, h, log_norm, r_min²; inv_s2 = 1/σ_i²
+        rho_c, sig_inf, mpc2as, hub, log_norm, rmin2 = (
             consts[0],
             consts[1],
             consts[2],
             consts[3],
             consts[4],
             consts[5],
-            consts[6],
         )
         n_h = spec.shape[0]
         n_g = x.size
@@ -271,8 +270,8 @@ def _make_kernel(radial):
                 n1 = om * om * ee1 - 2.0 * om * g1 + gg1 * ee1 + gg2 * ee2
                 n2 = om * om * ee2 - 2.0 * om * g2 + gg2 * ee1 - gg1 * ee2
                 den = om * om + g1 * g1 + g2 * g2 - 2.0 * om * (g1 * ee1 + g2 * ee2)
-                chi2 += (n1 * n1 + n2 * n2) / (den * den)
-            val = -0.5 * chi2 * inv_s2 + log_norm
+                chi2 += inv_s2[i] * (n1 * n1 + n2 * n2) / (den * den)
+            val = -0.5 * chi2 + log_norm
             out[k] = val if math.isfinite(val) else -math.inf
 
     return nfw_family_loglike

@@ -1,0 +1,149 @@
+"""``bayeswl bulleticity CLUSTERS.yaml --out DIR``: fit every cluster, measure and stack b.
+
+Each cluster is one task of the batch machinery (local pool or Dask, resumable, failures
+recorded); the driver reads and projects the catalogues, workers only fit. The report is written
+to ``DIR/report`` (``bulleticity.md``, ``bulleticity.json``, ``bulleticity.png``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import yaml
+
+from .analysis.bulleticity import measure, stack
+from .batch.driver import run_tasks
+from .batch.store import RunStore
+from .batch.tasks import execute_observed
+from .clusters import Cluster, load_clusters
+from .results import load_result
+
+
+def _key(c: Cluster) -> str:
+    return f"{c.name}/data/{c.name}_model/r0000"
+
+
+def _payload(c: Cluster, nlive: int | None) -> dict:
+    model = c.model_dict()
+    table = c.read_catalogue()
+    peaks = c.peak_positions()
+    return {
+        "key": _key(c),
+        "table": table,
+        "model": model,
+        "model_text": yaml.safe_dump(model, sort_keys=False),
+        "seed": c.seed,
+        "nlive": nlive,
+        "extra": {
+            "cluster": c.name,
+            "peaks_json": json.dumps(peaks),
+            "z_lens": c.z_lens,
+            "centre_ra": float(c.centre.ra.deg),
+            "centre_dec": float(c.centre.dec.deg),
+            "catalogue_path": str(c.catalogue),
+        },
+    }
+
+
+def run_bulleticity(
+    path: Path, out: Path, *, workers=None, dask=None, scheduler=None, nlive=None, progress=None
+) -> dict:
+    clusters, text = load_clusters(path)
+    store = RunStore(out)
+    store.open(text, str(path))
+    by_key = {_key(c): c for c in clusters}
+    summary = run_tasks(
+        store,
+        list(by_key),
+        execute_observed,
+        lambda k: _payload(by_key[k], nlive),
+        workers=workers,
+        dask=dask,
+        scheduler=scheduler,
+        progress=progress,
+        desc="bulleticity",
+    )
+    rows = []
+    for k in by_key:
+        if store.is_done(k):
+            rows += measure(load_result(store.result_path(k)))
+    result = {
+        "fits": summary,
+        "subhalos": rows,
+        "stack": {e: stack(rows, estimator=e) for e in ("ml", "mean")} if rows else {},
+    }
+    write_report(result, out / "report")
+    return result
+
+
+def write_report(result: dict, out: Path) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bulleticity.json").write_text(json.dumps(result, indent=1))
+    rows = result["subhalos"]
+    lines = [
+        "# Bulleticity",
+        "",
+        f"{result['fits']['done']}/{result['fits']['total']} clusters fitted, "
+        f"{len(rows)} sub-halos. b = x_gas − x_DM about the cluster centre (b_r > 0: gas "
+        "farther out than the dark matter); errors: posterior σ ⊕ 0.7″ cosmic shear.",
+        "",
+    ]
+    for est, s in result["stack"].items():
+        r, t = s["b_r"], s["b_t"]
+        kpc = s["kpc_per_arcsec_mean"]
+        lines += [
+            f"**{est.upper()}**: ⟨b_r⟩ = {r['weighted']:+.2f} ± {r['weighted_err']:.2f}″ "
+            f"({r['weighted'] * kpc:+.1f} ± {r['weighted_err'] * kpc:.1f} kpc, "
+            f"{r['significance']:.1f}σ); ⟨b_t⟩ = {t['weighted']:+.2f} ± "
+            f"{t['weighted_err']:.2f}″ ({t['significance']:+.1f}σ, the systematics check); "
+            f"plain means {r['plain']:+.2f} ± {r['plain_err']:.2f}″ and "
+            f"{t['plain']:+.2f} ± {t['plain_err']:.2f}″.",
+            "",
+        ]
+    lines += [
+        "| cluster | halo | distance [″] | b_r ML [″] | b_t ML [″] | σ(b_r) [″] | b_r ML [kpc] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['cluster']} | {r['halo']} | {r['distance_arcsec']:.1f} | "
+        f"{r['ml']['b_r']:+.2f} | {r['ml']['b_t']:+.2f} | {r['sigma_b_r']:.2f} | "
+        f"{r['ml']['b_r_kpc']:+.1f} |"
+        for r in rows
+    ]
+    lines += ["", "![b_r and b_t of every sub-halo](bulleticity.png)", ""]
+    (out / "bulleticity.md").write_text("\n".join(lines))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if rows:
+        for j, comp in enumerate(("b_r", "b_t")):
+            y = [r["ml"][comp] for r in rows]
+            e = [r[f"sigma_{comp}"] for r in rows]
+            ax.errorbar(
+                range(len(rows)),
+                y,
+                yerr=e,
+                fmt="os"[j],
+                ms=3,
+                capsize=2,
+                color=f"C{j}",
+                alpha=0.7,
+                label=comp,
+            )
+            s = result["stack"]["ml"][comp]
+            ax.axhspan(
+                s["weighted"] - s["weighted_err"],
+                s["weighted"] + s["weighted_err"],
+                color=f"C{j}",
+                alpha=0.2,
+            )
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set(xlabel="sub-halo", ylabel="b = gas − DM [arcsec]")
+    ax.legend()
+    fig.savefig(out / "bulleticity.png", dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return {"md": out / "bulleticity.md", "json": out / "bulleticity.json"}

@@ -1,0 +1,193 @@
+"""Real clusters: a cluster file, priors from X-ray peaks, fits through the batch machinery.
+
+A cluster file (YAML) lists clusters, each with its catalogue, column map, centre, lens redshift
+and the X-ray (or optical) peaks of the main halo and every sub-halo in RA/Dec. The model of each
+cluster is generated from its peaks with the priors of the paper's Table 1 (Gaussian σ = 30″ on
+the main peak, flat 25″ circles on the sub-halo peaks, flat masses and concentrations,
+M_main > M_sub) and can be overridden (``model_overrides``, deep-merged).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+
+import astropy.units as u
+import yaml
+from astropy.coordinates import SkyCoord
+from astropy.table import Table
+
+from .batch.runspec import deep_merge
+from .config import model_from_dict, read_yaml
+from .errors import BayeswlInputError
+from .sky import ColumnMap, read_sky_catalogue, sky_to_tangent
+
+DEFAULT_PRIORS = {
+    "profile": "nfw",
+    "main": {"m200": "uniform(0.5e14, 49e14)", "c200": "uniform(1, 10)", "position_sigma": 30.0},
+    "sub": {"m200": "uniform(0.5e13, 49e13)", "c200": "uniform(1, 10)", "position_radius": 25.0},
+    "statements": True,
+    "likelihood": {"sigma_int": 0.3, "sigma_shape": 0.0, "z_source": 1.0},
+    "sampler": {"nlive": 250, "sample": "rwalk", "walks": 10, "bound": "multi", "dlogz": 0.1},
+}
+_CLUSTER_KEYS = {
+    "name",
+    "catalogue",
+    "columns",
+    "centre",
+    "z_lens",
+    "peaks",
+    "field_size",
+    "model",
+    "model_overrides",
+    "seed",
+}
+
+
+@dataclass
+class Cluster:
+    name: str
+    catalogue: Path
+    columns: ColumnMap
+    centre: SkyCoord
+    z_lens: float
+    peaks: dict[str, SkyCoord]
+    field_size: float | None
+    priors: dict
+    model_overrides: dict
+    seed: int
+
+    def peak_positions(self) -> dict[str, tuple[float, float]]:
+        """Tangent-plane positions [arcsec] of the peaks about the cluster centre."""
+        out = {}
+        for name, c in self.peaks.items():
+            x, y = sky_to_tangent([c.ra.deg], [c.dec.deg], self.centre)
+            out[name] = (float(x[0]), float(y[0]))
+        return out
+
+    def model_dict(self) -> dict:
+        """The generated model mapping (Table 1 priors about the peaks), overrides applied."""
+        pr = self.priors
+        pos = self.peak_positions()
+        halos = {}
+        for name, (px, py) in pos.items():
+            if name == "main":
+                s = pr["main"]["position_sigma"]
+                halos[name] = {
+                    "profile": pr["profile"],
+                    "x": f"gaussian({px!r}, {s!r})",
+                    "y": f"gaussian({py!r}, {s!r})",
+                    "m200": pr["main"]["m200"],
+                    "c200": pr["main"]["c200"],
+                }
+            else:
+                r = pr["sub"]["position_radius"]
+                halos[name] = {
+                    "profile": pr["profile"],
+                    "position": f"circle({px!r}, {py!r}, {r!r})",
+                    "m200": pr["sub"]["m200"],
+                    "c200": pr["sub"]["c200"],
+                }
+        d = {
+            "name": f"{self.name}_model",
+            "z_lens": self.z_lens,
+            "halos": halos,
+            "statements": [f"main.m200 > {h}.m200" for h in halos if h != "main"]
+            if pr.get("statements", True)
+            else [],
+            "likelihood": dict(pr["likelihood"]),
+            "sampler": dict(pr["sampler"]),
+        }
+        return deep_merge(d, self.model_overrides)
+
+    def model(self):
+        d = self.model_dict()
+        return model_from_dict(
+            d, source=f"cluster {self.name}", text=yaml.safe_dump(d, sort_keys=False)
+        )
+
+    def read_catalogue(self) -> Table:
+        table = read_sky_catalogue(
+            self.catalogue, self.columns, self.centre, field_size=self.field_size
+        )
+        table.meta["cluster"] = self.name
+        table.meta["z_lens"] = self.z_lens
+        return table
+
+
+def _sky(value, *, source: str, key: str) -> SkyCoord:
+    if not isinstance(value, dict) or not {"ra", "dec"} <= set(value):
+        raise BayeswlInputError("expected {ra: deg, dec: deg}", source=source, key=key, value=value)
+    try:
+        return SkyCoord(float(value["ra"]) * u.deg, float(value["dec"]) * u.deg)
+    except (TypeError, ValueError):
+        raise BayeswlInputError(
+            "ra and dec must be numbers in degrees", source=source, key=key, value=value
+        ) from None
+
+
+def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
+    """The clusters of a cluster file and its text."""
+    path = Path(path)
+    src = str(path)
+    data = read_yaml(path)
+    for k in data:
+        if k not in ("defaults", "clusters", "name"):
+            raise BayeswlInputError("unknown key", source=src, key=k)
+    defaults = data.get("defaults") or {}
+    raw = data.get("clusters")
+    if not isinstance(raw, list) or not raw:
+        raise BayeswlInputError(
+            "expected a non-empty list of clusters", source=src, key="clusters", value=raw
+        )
+    out = []
+    for i, c in enumerate(raw):
+        key = f"clusters[{i}]"
+        if not isinstance(c, dict):
+            raise BayeswlInputError("expected a mapping", source=src, key=key, value=c)
+        c = deep_merge({k: v for k, v in defaults.items() if k != "model"}, c)
+        for k in c:
+            if k not in _CLUSTER_KEYS:
+                raise BayeswlInputError("unknown key", source=src, key=f"{key}.{k}")
+        for k in ("name", "catalogue", "centre", "peaks"):
+            if k not in c:
+                raise BayeswlInputError("missing key", source=src, key=f"{key}.{k}")
+        try:
+            columns = ColumnMap.model_validate(c.get("columns") or {})
+        except Exception as exc:
+            raise BayeswlInputError(
+                f"bad column map: {str(exc).splitlines()[-1].strip()}",
+                source=src,
+                key=f"{key}.columns",
+            ) from None
+        peaks = c["peaks"]
+        if not isinstance(peaks, dict) or "main" not in peaks:
+            raise BayeswlInputError(
+                "peaks need at least 'main' (and sub1, sub2, ...)",
+                source=src,
+                key=f"{key}.peaks",
+                value=peaks,
+            )
+        priors = deep_merge(
+            DEFAULT_PRIORS, deep_merge(defaults.get("model") or {}, c.get("model") or {})
+        )
+        cat = Path(c["catalogue"])
+        cl = Cluster(
+            name=str(c["name"]),
+            catalogue=cat if cat.is_absolute() else path.parent / cat,
+            columns=columns,
+            centre=_sky(c["centre"], source=src, key=f"{key}.centre"),
+            z_lens=float(c.get("z_lens", 0.6)),
+            peaks={n: _sky(v, source=src, key=f"{key}.peaks.{n}") for n, v in peaks.items()},
+            field_size=float(c["field_size"]) if c.get("field_size") else None,
+            priors=priors,
+            model_overrides=copy.deepcopy(c.get("model_overrides") or {}),
+            seed=int(c.get("seed", i)),
+        )
+        cl.model()  # validate the generated model now
+        out.append(cl)
+    names = [c.name for c in out]
+    if len(set(names)) != len(names):
+        raise BayeswlInputError("cluster names must be unique", source=src, key="clusters")
+    return out, path.read_text()

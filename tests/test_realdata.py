@@ -1,0 +1,187 @@
+"""Real-data path: sky catalogues, conventions, projection round trip, clusters, bulleticity."""
+
+import warnings
+
+import astropy.units as u
+import numpy as np
+import pytest
+from astropy.coordinates import SkyCoord
+from astropy.table import Table
+
+from bayeswl.errors import BayeswlInputError
+from bayeswl.sky import (
+    ColumnMap,
+    DroppedRowsWarning,
+    chi_to_epsilon,
+    epsilon_to_chi,
+    read_sky_catalogue,
+    sky_to_tangent,
+    tangent_to_sky,
+)
+
+from .conftest import DATA, REPO
+
+CENTRE = SkyCoord(150.1 * u.deg, -27.5 * u.deg)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    from bayeswl.config import load_field
+    from bayeswl.simulate import simulate
+
+    return simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0)
+
+
+def _sky_table(t, centre=CENTRE):
+    ra, dec = tangent_to_sky(t["x"], t["y"], centre)
+    return Table({"RA": ra, "DEC": dec, "E1": t["e1"], "E2": t["e2"]})
+
+
+COLS = ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2")
+
+
+def test_projection_round_trip_and_orientation():
+    x = np.array([0.0, 10.0, 0.0, -50.0, 99.0])
+    y = np.array([0.0, 0.0, 10.0, 30.0, -99.0])
+    ra, dec = tangent_to_sky(x, y, CENTRE)
+    # x points west (RA decreases), y north (Dec increases), x ≈ −Δα cos δ0 to first order
+    assert ra[1] < ra[0] and dec[2] > dec[0]
+    assert (ra[1] - ra[0]) * 3600 * np.cos(np.deg2rad(-27.5)) == pytest.approx(-10.0, rel=1e-6)
+    xb, yb = sky_to_tangent(ra, dec, CENTRE)
+    assert np.max(np.abs(xb - x)) < 1e-8 and np.max(np.abs(yb - y)) < 1e-8
+
+
+@pytest.mark.parametrize("fmt", ["fits", "ecsv", "csv"])
+def test_read_formats(simulated, tmp_path, fmt):
+    path = tmp_path / f"cat.{fmt}"
+    _sky_table(simulated).write(path)
+    t = read_sky_catalogue(path, COLS, CENTRE)
+    assert len(t) == len(simulated)
+    assert np.max(np.abs(t["x"] - simulated["x"])) < 1e-6
+    assert np.allclose(t["e1"], simulated["e1"]) and np.allclose(t["e2"], simulated["e2"])
+
+
+def test_epsilon_and_flipped_e2_conventions(simulated, tmp_path):
+    sky = _sky_table(simulated)
+    chi = np.asarray(simulated["e1"]) + 1j * np.asarray(simulated["e2"])
+    eps = chi_to_epsilon(chi)
+    assert np.allclose(epsilon_to_chi(eps), chi, atol=1e-14)
+    sky["E1"], sky["E2"] = eps.real, -eps.imag  # ε-type with the opposite e2 sign
+    sky.write(tmp_path / "eps.fits")
+    cols = ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2", ellipticity="epsilon", e2_sign=-1)
+    t = read_sky_catalogue(tmp_path / "eps.fits", cols, CENTRE)
+    assert np.allclose(t["e1"], chi.real, atol=1e-12) and np.allclose(t["e2"], chi.imag, atol=1e-12)
+
+
+def test_bad_rows_dropped_and_counted(simulated, tmp_path):
+    sky = _sky_table(simulated)
+    sky["E1"][3] = np.nan
+    sky["E1"][4], sky["E2"][4] = 0.9, 0.9  # |e| ≥ 1
+    ra, dec = tangent_to_sky([150.0], [0.0], CENTRE)  # far outside the 200″ field
+    sky["RA"][5], sky["DEC"][5] = ra[0], dec[0]
+    sky["ERR"] = np.full(len(sky), 0.05)
+    sky.write(tmp_path / "bad.fits")
+    cols = ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2", sigma_e="ERR")
+    with pytest.warns(
+        DroppedRowsWarning,
+        match="dropped 3 of 889 rows \\(1 non-finite, 1 with \\|e\\| >= 1, 1 outside the field\\)",
+    ):
+        t = read_sky_catalogue(tmp_path / "bad.fits", cols, CENTRE, field_size=200)
+    assert len(t) == 886 and t.meta["dropped"] == {"non_finite": 1, "e_ge_1": 1, "outside": 1}
+    assert np.all(t["sigma_e"] == 0.05)
+
+
+def test_missing_column_is_one_line_error(simulated, tmp_path):
+    _sky_table(simulated).write(tmp_path / "c.fits")
+    with pytest.raises(
+        BayeswlInputError,
+        match=r"c\.fits: columns\.z: column map names a "
+        r"missing column .*\(got 'ZPHOT'\)",
+    ):
+        read_sky_catalogue(
+            tmp_path / "c.fits", ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2", z="ZPHOT"), CENTRE
+        )
+
+
+def test_per_galaxy_sigma_enters_the_likelihood(simulated):
+    from bayeswl.config import load_model
+    from bayeswl.likelihood import build_likelihood
+    from bayeswl.model import ModelSpace
+
+    space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    t = simulated.copy()
+    t["sigma_e"] = np.full(len(t), 0.1)
+    like = build_likelihood(space, t)
+    assert np.allclose(like.sigma, np.hypot(0.3, 0.1))
+    theta = space.transform(np.full((1, 8), 0.45))
+    ref = build_likelihood(space, simulated)
+    # ln L with σ' = √(0.3² + 0.1²): χ² scales by σ²/σ'², the normalisation by ln σ'²
+    s0, s1 = 0.3**2, 0.1**2 + 0.09
+    chi2 = -2 * (ref.batch(theta)[0] - ref.log_norm)
+    expect = -0.5 * chi2 * s0 / s1 - len(t) * np.log(2 * np.pi * s1)
+    assert like.batch(theta)[0] == pytest.approx(expect, rel=1e-9)
+
+
+def test_round_trip_through_the_sky_gives_the_same_fit(simulated, tmp_path):
+    from bayeswl.config import load_model
+    from bayeswl.fit import fit_catalogue
+
+    _sky_table(simulated).write(tmp_path / "c.fits")
+    back = read_sky_catalogue(tmp_path / "c.fits", COLS, CENTRE)
+    model = load_model(REPO / "models/nfw_main.yaml")
+    a = fit_catalogue(simulated, model, nlive=40, seed=3, progress=False, check_truth=False)
+    b = fit_catalogue(back, model, nlive=40, seed=3, progress=False)
+    assert b.logz == pytest.approx(a.logz, abs=1e-6)
+    assert np.allclose(a.estimates["ml"], b.estimates["ml"], rtol=1e-6, atol=1e-6)
+
+
+def test_cluster_file_generates_table1_priors():
+    from bayeswl.clusters import load_clusters
+    from bayeswl.priors import Circle, Gaussian
+
+    clusters, _ = load_clusters(DATA / "bullet_sample/clusters.yaml")
+    assert len(clusters) == 30
+    c = clusters[0]
+    m = c.model()
+    main, sub = m.halos
+    px, py = c.peak_positions()["sub1"]
+    assert isinstance(main.priors["x"], Gaussian) and main.priors["x"].sigma == 30.0
+    circ = sub.priors["position"]
+    assert isinstance(circ, Circle) and circ.radius == 25.0
+    assert (circ.x0, circ.y0) == pytest.approx((px, py))
+    assert 40 <= np.hypot(px, py) <= 70
+    assert [str(s) for s in m.statements] == ["main.m200 > sub1.m200"]
+    assert m.sampler.nlive == 100
+
+
+def test_cluster_file_errors(tmp_path):
+    from bayeswl.clusters import load_clusters
+
+    bad = tmp_path / "c.yaml"
+    bad.write_text(
+        "clusters:\n  - name: a\n    catalogue: x.fits\n    centre: {ra: 1, dec: 2}\n"
+        "    peaks: {sub1: {ra: 1, dec: 2}}\n"
+    )
+    with pytest.raises(BayeswlInputError, match=r"clusters\[0\]\.peaks: peaks need at least"):
+        load_clusters(bad)
+
+
+def test_bulleticity_recovers_injected_offset(tmp_path):
+    """30 simulated clusters (shipped in tests/data) with b_r = +2″, b_t = 0."""
+    from bayeswl.bulleticity import run_bulleticity
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DroppedRowsWarning)
+        res = run_bulleticity(
+            DATA / "bullet_sample/clusters.yaml", tmp_path, workers=2, progress=False
+        )
+    assert res["fits"]["done"] == 30 and len(res["subhalos"]) == 30
+    s = res["stack"]["ml"]
+    br, bt = s["b_r"], s["b_t"]
+    assert abs(br["weighted"] - 2.0) < 3 * br["weighted_err"]
+    assert br["significance"] > 3
+    assert abs(bt["weighted"]) < 3 * bt["weighted_err"]
+    assert (tmp_path / "report/bulleticity.md").exists()
+    assert (tmp_path / "report/bulleticity.png").read_bytes()[:4] == b"\x89PNG"
+    kpc = s["kpc_per_arcsec_mean"]
+    assert kpc == pytest.approx(6.68, rel=0.01)  # proper kpc per arcsec at z = 0.6 (H0 = 70)
