@@ -87,31 +87,48 @@ def bench_physics(quick: bool) -> dict:
                 "speedup_vs_reference": t_p / t_b,
             }
         )
+    # the fused compiled path the sampler uses (κ, γ, g, de-lensing and χ² in one loop)
+    _, _, _, like = _baseline()
+    theta = space.transform(rng.uniform(size=(1024, space.ndim)))
+    like.batch(theta[:2])
+    t_f = _median_time(lambda: like.batch(theta), 3)
+    out["fused_kernel_K1024"] = {
+        "us_per_set": 1e6 * t_f / 1024,
+        "ns_per_pair": 1e9 * t_f / (1024 * x.size * 2),
+    }
     return out
 
 
 def bench_likelihood(quick: bool) -> dict:
+    from . import likelihood as lk
     from .profiles import nfw as nfw_mod
 
     _, _, space, like = _baseline()
+    ref = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma)
     rng = np.random.default_rng(1)
     theta = space.transform(rng.uniform(size=(1024, space.ndim)))
     like.batch(theta[:4])
     reps = 3 if quick else 5
     t_batch = _median_time(lambda: like.batch(theta), reps) / len(theta)
     t_single = _median_time(lambda: [like(t) for t in theta[:256]], reps) / 256
+    old = nfw_mod.USE_COMPILED
     nfw_mod.USE_COMPILED = False
     try:
-        t_numpy = _median_time(lambda: [like(t) for t in theta[:256]], reps) / 256
+        t_numpy = _median_time(lambda: [ref(t) for t in theta[:256]], reps) / 256
+        t_numpy_batch = _median_time(lambda: ref.batch(theta), 1 if quick else 3) / len(theta)
     finally:
-        nfw_mod.USE_COMPILED = True
+        nfw_mod.USE_COMPILED = old
     pairs = like.e.size * len(space.config.halos)
     return {
+        "path": type(like).__name__,
+        "K": len(theta),
         "us_per_point_batched": 1e6 * t_batch,
         "us_per_point_single": 1e6 * t_single,
-        "us_per_point_numpy_reference": 1e6 * t_numpy,
         "ns_per_pair_batched": 1e9 * t_batch / pairs,
-        "speedup_single_vs_numpy": t_numpy / t_single,
+        "us_per_point_numpy_reference_single": 1e6 * t_numpy,
+        "us_per_point_numpy_reference_batched": 1e6 * t_numpy_batch,
+        "speedup_batched_vs_numpy_batched": t_numpy_batch / t_batch,
+        "speedup_single_vs_numpy_single": t_numpy / t_single,
     }
 
 
@@ -148,7 +165,11 @@ def bench_fit(quick: bool) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     run = run_nested(counting, PriorTransform(space), space.ndim, settings, progress=False)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    import resource
+
+    rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return {
+        "peak_rss_mib": rss_mib,
         "nlive": settings["nlive"],
         "sample": settings["sample"],
         "walks": settings["walks"],
@@ -204,6 +225,11 @@ def _print(name: str, res: dict) -> None:
                 f"   reference {r['reference_us_per_set']:9.1f} us/set"
                 f"   ratio {r['speedup_vs_reference']:.2f}x"
             )
+        f = res["fused_kernel_K1024"]
+        print(
+            f"   fused compiled ln L kernel (g, de-lensing, chi2 included), K=1024: "
+            f"{f['us_per_set']:.1f} us/set {f['ns_per_pair']:.1f} ns/pair"
+        )
         return
     for k, v in res.items():
         if isinstance(v, dict):

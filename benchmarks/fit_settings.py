@@ -44,8 +44,14 @@ def _fit(space, like, settings):
     mean = w @ run.samples[:, idx]
     sd = np.sqrt(w @ (run.samples[:, idx] - mean) ** 2)
     ev = corrected_evidence(run.logz, run.logzerr, space)
-    return {"cpu_s": cpu, "ncall": run.ncall, "logz": ev["logz"], "logzerr": ev["logzerr"],
-            "mean": mean, "sd": sd}
+    return {
+        "cpu_s": cpu,
+        "ncall": run.ncall,
+        "logz": ev["logz"],
+        "logzerr": ev["logzerr"],
+        "mean": mean,
+        "sd": sd,
+    }
 
 
 def main() -> None:
@@ -60,8 +66,10 @@ def main() -> None:
     base = sampler_settings(model)
     ref_set = {**base, "nlive": 1000 if a.quick else 2000, "walks": 20, "seed": 99}
     ref = _fit(space, like, ref_set)
-    print(f"reference nlive {ref_set['nlive']}: ln Z = {ref['logz']:.3f} ± {ref['logzerr']:.3f}, "
-          f"{ref['cpu_s']:.1f} CPU-s, ncall {ref['ncall']}")
+    print(
+        f"reference nlive {ref_set['nlive']}: ln Z = {ref['logz']:.3f} ± {ref['logzerr']:.3f}, "
+        f"{ref['cpu_s']:.1f} CPU-s, ncall {ref['ncall']}"
+    )
     rows = []
     seeds = range(2 if a.quick else 5)
     for cand in CANDIDATES:
@@ -69,23 +77,36 @@ def main() -> None:
         dz = [(r["logz"] - ref["logz"]) / np.hypot(r["logzerr"], ref["logzerr"]) for r in runs]
         dmean = max(float(np.max(np.abs(r["mean"] - ref["mean"]) / ref["sd"])) for r in runs)
         dwidth = max(float(np.max(np.abs(r["sd"] / ref["sd"] - 1))) for r in runs)
-        row = {**cand, "cpu_s_median": float(np.median([r["cpu_s"] for r in runs])),
-               "ncall_median": float(np.median([r["ncall"] for r in runs])),
-               "logz_mean": float(np.mean([r["logz"] for r in runs])),
-               "logzerr_mean": float(np.mean([r["logzerr"] for r in runs])),
-               "dlogz_over_err_max": float(np.max(np.abs(dz))),
-               "dmean_over_sigma_max": dmean, "dwidth_max": dwidth}
+        row = {
+            **cand,
+            "cpu_s_median": float(np.median([r["cpu_s"] for r in runs])),
+            "ncall_median": float(np.median([r["ncall"] for r in runs])),
+            "logz_mean": float(np.mean([r["logz"] for r in runs])),
+            "logzerr_mean": float(np.mean([r["logzerr"] for r in runs])),
+            "dlogz_over_err_max": float(np.max(np.abs(dz))),
+            "dmean_over_sigma_max": dmean,
+            "dwidth_max": dwidth,
+        }
         rows.append(row)
-        print(f"nlive {cand['nlive']:>4} {cand['sample']} walks {cand['walks']:>2}: "
-              f"{row['cpu_s_median']:5.2f} CPU-s (median), ncall {row['ncall_median']:>7.0f}, "
-              f"ln Z {row['logz_mean']:.2f} ± {row['logzerr_mean']:.2f}, "
-              f"max |ΔlnZ|/err {row['dlogz_over_err_max']:.1f}, "
-              f"max |Δmean|/σ {dmean:.2f}, max |Δwidth| {100 * dwidth:.0f}%")
+        print(
+            f"nlive {cand['nlive']:>4} {cand['sample']} walks {cand['walks']:>2}: "
+            f"{row['cpu_s_median']:5.2f} CPU-s (median), ncall {row['ncall_median']:>7.0f}, "
+            f"ln Z {row['logz_mean']:.2f} ± {row['logzerr_mean']:.2f}, "
+            f"max |ΔlnZ|/err {row['dlogz_over_err_max']:.1f}, "
+            f"max |Δmean|/σ {dmean:.2f}, max |Δwidth| {100 * dwidth:.0f}%"
+        )
     if a.json:
-        Path(a.json).write_text(json.dumps({"reference": {k: v for k, v in ref.items()
-                                                          if k in ("cpu_s", "ncall", "logz",
-                                                                   "logzerr")},
-                                            "candidates": rows}, indent=1))
+        Path(a.json).write_text(
+            json.dumps(
+                {
+                    "reference": {
+                        k: v for k, v in ref.items() if k in ("cpu_s", "ncall", "logz", "logzerr")
+                    },
+                    "candidates": rows,
+                },
+                indent=1,
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -3,9 +3,9 @@
 1. :func:`nfw_f_h_compiled`: f(X) and h(X) of :mod:`bayeswl.profiles.nfw` in one pass, each
    element taking only the branch it needs.
 2. Interpolation tables of f and hb = 4h/X² as functions of q = X², one cubic per cell, 64
-   cells per octave of q (the cell is found from the float's exponent and mantissa with
-   ``frexp``: no logarithm per galaxy). Outside 2^-40 < q < 2^24 the exact forms are used. The
-   relative error of the tables is < 1e-9 (tested), far below the 1e-6 of |g| allowed.
+   cells per octave of q (the cell is read off the IEEE-754 exponent and mantissa bits of q:
+   no logarithm per galaxy). Outside 2^-40 < q < 2^24 the exact forms are used. The relative
+   error of the tables is < 1e-9 (tested), far below the 1e-6 of |g| allowed.
 3. :func:`nfw_family_loglike`: the whole source-plane ln L of a model whose halos are all NFW or
    pseudo-elliptical NFW, for K points × N galaxies in one fused loop: per point the halo scales
    (r200c, r_s, δ_c, κ_s; c200 from Macciò 2008 when asked), per galaxy the summed κ and γ, the
@@ -124,27 +124,40 @@ def tables() -> np.ndarray:
     return build_tables()
 
 
+_FRAC_BITS = 52 - int(np.log2(CELLS))  # mantissa bits below the cell index
+
+
 @_njit
-def f_hb_table(q, tables):
-    """f and hb = 4h/X² at q = X² from the tables (exact forms outside their range)."""
-    m, e = math.frexp(q)
-    o = e - E_MIN
+def f_hb_bits(q, tables, buf, ibuf):
+    """f and hb = 4h/X² at q = X² from the tables (exact forms outside their range).
+
+    The cell is read off the IEEE-754 bits of q (``ibuf`` is an int64 view of the 1-element
+    float64 ``buf``): exponent → octave, top mantissa bits → cell, the rest → position t in the
+    cell. This is frexp without the call (3 ns instead of 8 per lookup).
+    """
+    buf[0] = q
+    b = ibuf[0]
+    o = ((b >> 52) & 0x7FF) - 1022 - E_MIN
     if o < 0 or o >= N_OCT:
         x = math.sqrt(q)
         f, h = f_h_exact(x)
         return f, 4.0 * h / q
-    s = (m - 0.5) * (2.0 * CELLS)
-    j = int(s)
-    if j >= CELLS:
-        j = CELLS - 1
-    t = s - j
+    j = (b >> _FRAC_BITS) & (CELLS - 1)
+    t = (b & ((1 << _FRAC_BITS) - 1)) * (1.0 / (1 << _FRAC_BITS))
     a = tables[0, o, j]
-    b = tables[1, o, j]
-    return (a[0] + t * (a[1] + t * (a[2] + t * a[3])), b[0] + t * (b[1] + t * (b[2] + t * b[3])))
+    c = tables[1, o, j]
+    return (a[0] + t * (a[1] + t * (a[2] + t * a[3])), c[0] + t * (c[1] + t * (c[2] + t * c[3])))
 
 
 @_njit
-def f_hb_exact(q, tables):
+def f_hb_table(q, tables):
+    """:func:`f_hb_bits` for one value (tests, tools)."""
+    buf = np.empty(1)
+    return f_hb_bits(q, tables, buf, buf.view(np.int64))
+
+
+@_njit
+def f_hb_exact(q, tables, buf, ibuf):
     x = math.sqrt(q)
     f, h = f_h_exact(x)
     return f, 4.0 * h / q
@@ -185,6 +198,8 @@ def _make_kernel(radial):
         s2 = np.empty(n_h)
         ep = np.empty(n_h)
         vals = np.empty(6)
+        buf = np.empty(1)
+        ibuf = buf.view(np.int64)
         for k in range(theta.shape[0]):
             for j in range(n_h):
                 for p in range(6):
@@ -231,7 +246,7 @@ def _make_kernel(radial):
                         r2 = dx * dx + dy * dy
                         if r2 < rmin2:
                             r2 = rmin2
-                        f, hb = radial(r2 * inv_ts2[j], tables)
+                        f, hb = radial(r2 * inv_ts2[j], tables, buf, ibuf)
                         gt = ks[j] * (hb - 2.0 * f)
                         kap += 2.0 * ks[j] * f
                         g1 -= gt * (dx * dx - dy * dy) / r2
@@ -244,7 +259,7 @@ def _make_kernel(radial):
                         r2 = a * xp * xp + b * yp * yp
                         if r2 < 1e-8:
                             r2 = 1e-8
-                        f, hb = radial(r2 * inv_ts2[j], tables)
+                        f, hb = radial(r2 * inv_ts2[j], tables, buf, ibuf)
                         kk = 2.0 * ks[j] * f
                         kb = ks[j] * hb
                         ax2 = a * a * xp * xp / r2
@@ -278,7 +293,7 @@ def _make_kernel(radial):
 
 
 if HAVE_NUMBA:
-    nfw_family_loglike = numba.njit(cache=True)(_make_kernel(f_hb_table))
+    nfw_family_loglike = numba.njit(cache=True)(_make_kernel(f_hb_bits))
     nfw_family_loglike_exact = numba.njit(cache=True)(_make_kernel(f_hb_exact))
 else:  # pragma: no cover
     nfw_family_loglike = nfw_family_loglike_exact = None
