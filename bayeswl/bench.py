@@ -203,6 +203,12 @@ def bench_batch(quick: bool) -> dict:
             "fits_per_hour": 3600 * summary["done"] / dt,
         }
     out["scaling_2_vs_1"] = out["workers_2"]["fits_per_hour"] / out["workers_1"]["fits_per_hour"]
+    from .batch.tasks import make_tasks
+
+    n_paper = sum(len(make_tasks(load_run(p))) for p in sorted((REPO / "runs").glob("fig*.yaml")))
+    n_paper += len(make_tasks(load_run(REPO / "runs/profile_comparison.yaml")))
+    out["paper_grid_tasks"] = n_paper
+    out["paper_grid_hours_2_workers"] = n_paper / out["workers_2"]["fits_per_hour"]
     out["cpu_count"] = os.cpu_count()
     return out
 

@@ -1,11 +1,11 @@
-# A shrunk Fig. 3 study for `bayeswl bench batch` (throughput with 1 and 2 workers).
+# A shrunk Fig. 3 study for `bayeswl bench batch` (throughput with 1 and 2 workers), with the
+# shipped sampler settings of models/nfw_main_sub.yaml.
 name: bench_batch
 seed: 3
 field: fields/baseline.yaml
 configs: {circular: {}}
-masses: [4.0e14, 8.0e14]
+masses: [4.0e14, 6.0e14, 8.0e14]
 mass_ratio: 0.1
-realisations: 2
+realisations: 4
 models: [../models/nfw_main_sub.yaml]
 recentre_priors: true
-sampler: {nlive: 100}
