@@ -112,6 +112,7 @@ def run_nested(
                 print_progress=progress,
                 checkpoint_file=ckpt,
                 checkpoint_every=every,
+                save_bounds=False,
                 resume=resumed,
             )
         elif method == "dynamic":
@@ -128,6 +129,7 @@ def run_nested(
                 print_progress=progress,
                 checkpoint_file=ckpt,
                 checkpoint_every=every,
+                save_bounds=False,
                 resume=resumed,
             )
         else:

@@ -274,7 +274,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     model_text = (
         (REPO / "models/nfw_main_sub.yaml")
         .read_text()
-        .replace("checkpoint_every: 60", "checkpoint_every: 0.2")
+        .replace("checkpoint_every: 60", "checkpoint_every: 1.0")
     )
     model_path = tmp_path / "m.yaml"
     model_path.write_text(model_text)
