@@ -162,7 +162,8 @@ def _halo_value(profile, pname: str, raw: object, *, source: str, key: str) -> f
     return to_value(raw, profile.units[pname], key=key, source=source)
 
 
-def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
+def _halo_profile(name: str, spec: Any, *, source: str):
+    """The key prefix, the mapping and the registered profile of one halo entry."""
     key = f"halos.{name}"
     spec = _require_mapping(spec, source=source, key=key)
     if "profile" not in spec:
@@ -173,19 +174,30 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
         raise BayeswlInputError(
             "unknown profile", source=source, key=f"{key}.profile", value=spec["profile"]
         ) from None
+    return key, spec, profile
+
+
+def _param_name(profile, k: str, raw: object, *, source: str, key: str) -> str:
+    """The profile parameter a YAML key names (``concentration`` = ``c200``), or an error."""
+    pname = _PARAM_UNITS_ALIAS.get(k, k)
+    if pname not in profile.params:
+        raise BayeswlInputError(
+            f"unknown parameter for profile {profile.name} (has {', '.join(profile.params)})",
+            source=source,
+            key=f"{key}.{k}",
+            value=raw,
+        )
+    return pname
+
+
+def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
+    key, spec, profile = _halo_profile(name, spec, source=source)
     values: dict[str, float] = {}
     rule = None
     for k, raw in spec.items():
         if k == "profile":
             continue
-        pname = _PARAM_UNITS_ALIAS.get(k, k)
-        if pname not in profile.params:
-            raise BayeswlInputError(
-                f"unknown parameter for profile {profile.name} (has {', '.join(profile.params)})",
-                source=source,
-                key=f"{key}.{k}",
-                value=raw,
-            )
+        pname = _param_name(profile, k, raw, source=source, key=key)
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue
@@ -321,16 +333,7 @@ class ModelConfig(_Strict):
 
 
 def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
-    key = f"halos.{name}"
-    spec = _require_mapping(spec, source=source, key=key)
-    if "profile" not in spec:
-        raise BayeswlInputError("missing key", source=source, key=f"{key}.profile")
-    try:
-        profile = get_profile(spec["profile"])
-    except BayeswlInputError:
-        raise BayeswlInputError(
-            "unknown profile", source=source, key=f"{key}.profile", value=spec["profile"]
-        ) from None
+    key, spec, profile = _halo_profile(name, spec, source=source)
     priors: dict[str, Prior] = {}
     rule = None
     for k, raw in spec.items():
@@ -347,14 +350,7 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
                 )
             priors["position"] = prior
             continue
-        pname = _PARAM_UNITS_ALIAS.get(k, k)
-        if pname not in profile.params:
-            raise BayeswlInputError(
-                f"unknown parameter for profile {profile.name} (has {', '.join(profile.params)})",
-                source=source,
-                key=f"{key}.{k}",
-                value=raw,
-            )
+        pname = _param_name(profile, k, raw, source=source, key=key)
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue

@@ -195,6 +195,9 @@ class PriorTransform:
     def __call__(self, u: np.ndarray) -> np.ndarray:
         return self.space.transform(np.asarray(u)[None, :])[0]
 
+    def batch(self, u: np.ndarray) -> np.ndarray:
+        return self.space.transform(u)
+
 
 def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -> ShearLikelihood:
     """The likelihood of ``space`` for a catalogue table, following the model's settings."""

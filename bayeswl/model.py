@@ -147,9 +147,9 @@ class ModelSpace:
         if len(self.config.statements) == 1:
             st: Statement = self.config.statements[0]
             a, b = self.prior_of(st.left), self.prior_of(st.right)
-            if isinstance(a, Uniform) and isinstance(b, Uniform) and st.op in (">", ">="):
+            if type(a) is Uniform and type(b) is Uniform and st.op in (">", ">="):
                 return float(np.log(uniform_pair_probability(a, b))), 0.0
-            if isinstance(a, Uniform) and isinstance(b, Uniform) and st.op in ("<", "<="):
+            if type(a) is Uniform and type(b) is Uniform and st.op in ("<", "<="):
                 return float(np.log(uniform_pair_probability(b, a))), 0.0
         rng = np.random.default_rng(seed)
         frac = float(self.allowed(self.transform(rng.uniform(size=(n_mc, self.ndim)))).mean())

@@ -28,12 +28,16 @@ _CALL = re.compile(r"^\s*([a-z_]+)\s*\(\s*(.*?)\s*\)\s*$")
 
 @dataclass(frozen=True)
 class Prior:
-    """Base class: a prior on ``ndim`` consecutive parameters."""
+    """Base class: a prior on ``ndim`` consecutive parameters.
+
+    One-dimensional priors define ``ppf(u, *args)`` (vectorised, used by the model space to
+    transform all priors of a class in one call) and ``args``; ``transform`` follows from them.
+    """
 
     ndim: ClassVar[int] = 1
 
     def transform(self, u: np.ndarray) -> np.ndarray:  # (K, ndim) -> (K, ndim)
-        raise NotImplementedError
+        return self.ppf(u, *self.args)
 
     def log_density(self, v: np.ndarray) -> np.ndarray:  # (K, ndim) -> (K,)
         raise NotImplementedError
@@ -59,9 +63,6 @@ class Gaussian(Prior):
     def ppf(u, mu, sigma):
         return mu + sigma * special.ndtri(u)
 
-    def transform(self, u):
-        return self.ppf(u, self.mu, self.sigma)
-
     @property
     def args(self):
         return (self.mu, self.sigma)
@@ -83,9 +84,6 @@ class Uniform(Prior):
     def ppf(u, lo, hi):
         return lo + (hi - lo) * u
 
-    def transform(self, u):
-        return self.ppf(u, self.lo, self.hi)
-
     @property
     def args(self):
         return (self.lo, self.hi)
@@ -103,9 +101,8 @@ class Uniform(Prior):
 
 
 @dataclass(frozen=True)
-class LogUniform(Prior):
-    lo: float
-    hi: float
+class LogUniform(Uniform):
+    """Uniform in ln of the parameter between lo > 0 and hi."""
 
     def __post_init__(self):
         if not 0 < self.lo < self.hi:
@@ -115,19 +112,11 @@ class LogUniform(Prior):
     def ppf(u, lo, hi):
         return lo * (hi / lo) ** u
 
-    def transform(self, u):
-        return self.ppf(u, self.lo, self.hi)
-
-    @property
-    def args(self):
-        return (self.lo, self.hi)
-
     def log_density(self, v):
         return stats.loguniform.logpdf(v[:, 0], self.lo, self.hi)
 
-    @property
-    def bounds(self):
-        return (self.lo, self.hi)
+    def cdf(self, v):
+        return stats.loguniform.cdf(np.asarray(v), self.lo, self.hi)
 
 
 @dataclass(frozen=True)

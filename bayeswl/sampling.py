@@ -56,6 +56,13 @@ def _sampler_kwargs(settings: dict[str, Any]) -> dict[str, Any]:
     return kw
 
 
+def _batched(fn, points: np.ndarray) -> np.ndarray:
+    """``fn`` over the rows of ``points``: one vectorised ``fn.batch`` call where it has one."""
+    if hasattr(fn, "batch"):
+        return np.asarray(fn.batch(points))
+    return np.array([fn(p) for p in points])
+
+
 def run_nested(
     loglike,
     prior_transform,
@@ -86,17 +93,21 @@ def run_nested(
     resumed = resume and ckpt is not None and Path(ckpt).exists()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
+        common = {
+            "maxcall": maxcall,
+            "print_progress": progress,
+            "checkpoint_file": ckpt,
+            "checkpoint_every": every,
+            "save_bounds": False,
+            "resume": resumed,
+        }
         if method == "static":
             if resumed:
                 sampler = dynesty.NestedSampler.restore(ckpt)
             else:
                 u0 = rstate.random((nlive, ndim))
-                v0 = np.array([prior_transform(u) for u in u0])
-                l0 = (
-                    loglike.batch(v0)
-                    if hasattr(loglike, "batch")
-                    else np.array([loglike(v) for v in v0])
-                )
+                v0 = _batched(prior_transform, u0)
+                l0 = _batched(loglike, v0)
                 sampler = dynesty.NestedSampler(
                     loglike,
                     prior_transform,
@@ -106,15 +117,7 @@ def run_nested(
                     live_points=[u0, v0, l0],
                     **kwargs,
                 )
-            sampler.run_nested(
-                dlogz=dlogz,
-                maxcall=maxcall,
-                print_progress=progress,
-                checkpoint_file=ckpt,
-                checkpoint_every=every,
-                save_bounds=False,
-                resume=resumed,
-            )
+            sampler.run_nested(dlogz=dlogz, **common)
         elif method == "dynamic":
             if resumed:
                 sampler = dynesty.DynamicNestedSampler.restore(ckpt)
@@ -122,16 +125,7 @@ def run_nested(
                 sampler = dynesty.DynamicNestedSampler(
                     loglike, prior_transform, ndim, nlive=nlive, rstate=rstate, **kwargs
                 )
-            sampler.run_nested(
-                dlogz_init=dlogz,
-                nlive_init=nlive,
-                maxcall=maxcall,
-                print_progress=progress,
-                checkpoint_file=ckpt,
-                checkpoint_every=every,
-                save_bounds=False,
-                resume=resumed,
-            )
+            sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **common)
         else:
             raise ValueError(f"unknown sampling method {method!r}")
     res = sampler.results
