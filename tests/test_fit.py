@@ -317,3 +317,12 @@ def test_results_doc_matches_schema():
     from bayeswl.results import schema_markdown
 
     assert schema_markdown() in (REPO / "docs/results.md").read_text()
+
+
+def test_dynamic_sampling_evidence():
+    space = ModelSpace(_two_mass_model(False))
+    like = GaussianLogL([7.0, 4.0], [0.4, 0.4])
+    settings = {**SETTINGS, "method": "dynamic", "nlive": 150}
+    run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+    assert run.method == "dynamic"
+    assert abs(run.logz + np.log(100.0)) < EVIDENCE_SIGMAS * run.logzerr
