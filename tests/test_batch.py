@@ -185,4 +185,6 @@ def test_keep_catalogues(tiny_run, tmp_path):
     run = load_run(tiny_run).shrink(masses=[8.0e14], configs=["circular"], realisations=1)
     run_batch(run, tmp_path, workers=1, progress=False, keep_catalogues=True)
     cats = list((tmp_path / "catalogues").rglob("*.h5"))
-    assert len(cats) == 1
+    assert [c.relative_to(tmp_path / "catalogues").as_posix() for c in cats] == [
+        "circular/m8e14/r0000.h5"
+    ]

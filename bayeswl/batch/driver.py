@@ -77,8 +77,9 @@ def run_tasks(
                     key = outcome["key"]
                     if outcome["ok"]:
                         if outcome.get("catalogue") is not None:
-                            ckey = key.rsplit("/", 2)[0] + "/" + key.rsplit("/", 1)[1]
-                            write_catalogue(outcome["catalogue"], store.catalogue_path(ckey))
+                            write_catalogue(
+                                outcome["catalogue"], store.catalogue_path(outcome["catalogue_key"])
+                            )
                         write_result(store.result_path(key), outcome["result"])
                         store.clear_failure(key)
                     else:

@@ -91,6 +91,7 @@ def task_payload(
     return {
         "task": asdict(task),
         "key": task.key,
+        "catalogue_key": task.catalogue_key,
         "field": field_d,
         "run": run,
         "keep_catalogue": keep_catalogue,
@@ -143,6 +144,7 @@ def fit_outcome(payload: dict, table, model, seed: int, extra: dict) -> dict:
         "ok": True,
         "result": res,
         "catalogue": table if payload.get("keep_catalogue") else None,
+        "catalogue_key": payload.get("catalogue_key", payload["key"]),
     }
 
 
