@@ -48,7 +48,7 @@ def bench_physics(quick: bool) -> dict:
     from .lensing import reduced_shear, total_kappa_gamma
     from .profiles import nfw as nfw_mod
 
-    cat, _, space, _ = _baseline()
+    cat, _, space, like = _baseline()
     x, y = np.asarray(cat["x"]), np.asarray(cat["y"])
     beta = float(space.geometry.beta(1.0))
     rng = np.random.default_rng(0)
@@ -88,7 +88,6 @@ def bench_physics(quick: bool) -> dict:
             }
         )
     # the fused compiled path the sampler uses (κ, γ, g, de-lensing and χ² in one loop)
-    _, _, _, like = _baseline()
     theta = space.transform(rng.uniform(size=(1024, space.ndim)))
     like.batch(theta[:2])
     t_f = _median_time(lambda: like.batch(theta), 3)

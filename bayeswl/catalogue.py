@@ -47,7 +47,7 @@ def write_catalogue(table: Table, path: str | Path) -> Path:
             data = Table(table, copy=True)
             data.meta = {}
             hdus = fits.HDUList([fits.PrimaryHDU(), fits.table_to_hdu(data)])
-            meta = yaml.safe_dump(_plain(dict(table.meta)), sort_keys=False)
+            meta = yaml.safe_dump(plain(dict(table.meta)), sort_keys=False)
             hdus.append(fits.BinTableHDU(Table({"yaml": [meta]}), name="META"))
             hdus.writeto(tmp, overwrite=True)
         else:
@@ -119,12 +119,15 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def _plain(obj):
-    """Metadata as YAML-safe builtins (numpy scalars → Python numbers)."""
+def plain(obj, *, nonfinite_to_none: bool = False):
+    """Nested data as YAML/JSON-safe builtins (numpy scalars → Python numbers, string keys);
+    with ``nonfinite_to_none``, NaN and ±inf become None (JSON has no NaN)."""
     if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
+        return {str(k): plain(v, nonfinite_to_none=nonfinite_to_none) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
+        return [plain(v, nonfinite_to_none=nonfinite_to_none) for v in obj]
     if isinstance(obj, np.generic):
-        return obj.item()
+        obj = obj.item()
+    if nonfinite_to_none and isinstance(obj, float) and not np.isfinite(obj):
+        return None
     return obj

@@ -158,10 +158,6 @@ class FieldConfig(_Strict):
 _PARAM_UNITS_ALIAS = {"concentration": "c200"}
 
 
-def _halo_value(profile, pname: str, raw: object, *, source: str, key: str) -> float:
-    return to_value(raw, profile.units[pname], key=key, source=source)
-
-
 def _halo_profile(name: str, spec: Any, *, source: str):
     """The key prefix, the mapping and the registered profile of one halo entry."""
     key = f"halos.{name}"
@@ -201,7 +197,7 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue
-        values[pname] = _halo_value(profile, pname, raw, source=source, key=f"{key}.{k}")
+        values[pname] = to_value(raw, profile.units[pname], key=f"{key}.{k}", source=source)
     needed = [p for p in profile.params if p not in values and not (p == "c200" and rule)]
     if needed:
         raise BayeswlInputError("missing key", source=source, key=f"{key}.{needed[0]}")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cosmology import LensGeometry
-from .profiles import HaloProfile
+from .profiles import HaloProfile, get_profile
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,14 @@ class Halo:
 
     profile: HaloProfile
     params: Mapping[str, np.ndarray | float]
+
+
+def halos_from_truth(truth: Mapping[str, Mapping]) -> list[Halo]:
+    """Halos from a truth mapping ``{name: {profile, param: value, ...}}`` (catalogue metadata)."""
+    return [
+        Halo(get_profile(spec["profile"]), {k: v for k, v in spec.items() if k != "profile"})
+        for spec in truth.values()
+    ]
 
 
 def total_kappa_gamma(

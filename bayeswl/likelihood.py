@@ -139,11 +139,7 @@ def _fused(base: ShearLikelihood, *, exact: bool = False) -> FusedNFWLikelihood 
         row = [_FUSED_PROFILES[h.profile]]
         for p in _KERNEL_PARAMS:
             name = f"{h.name}.{p}"
-            prior = (
-                space.prior_of(name)
-                if p not in ("x", "y") or "position" not in h.priors
-                else h.priors["position"]
-            )
+            prior = space.prior_of(name)
             if name in space.names:
                 row.append(space.names.index(name))
             elif p == "c200" and h.concentration_rule == MACCIO08:

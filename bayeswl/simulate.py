@@ -21,8 +21,7 @@ from scipy import stats
 from . import __version__
 from .config import FieldConfig
 from .cosmology import LensGeometry, make_cosmology
-from .lensing import Halo, lens_shape, total_kappa_gamma
-from .profiles import get_profile
+from .lensing import halos_from_truth, lens_shape, total_kappa_gamma
 from .profiles.nfw import nfw_h, nfw_scales
 
 #: p(z) ∝ z² exp[−(z/z*)^1.5] is a generalised gamma with a = 2, c = 1.5; its median is
@@ -63,19 +62,12 @@ def draw_spin2(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
     return amp * np.exp(2j * psi)
 
 
-def truth_halos(field: FieldConfig) -> list[Halo]:
-    return [
-        Halo(get_profile(spec["profile"]), {k: v for k, v in spec.items() if k != "profile"})
-        for spec in field.truth().values()
-    ]
-
-
 def sample_members(
-    rng: np.random.Generator, n: int, field: FieldConfig, geometry: LensGeometry
+    rng: np.random.Generator, n: int, main: dict, field_size: float, geometry: LensGeometry
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Positions of ``n`` members following the projected NFW of the first halo, in the field."""
-    main = next(iter(field.truth().values()))
-    half = field.galaxies.field_size / 2.0
+    """Positions of ``n`` members following the projected NFW of the halo ``main`` (a truth
+    entry: x, y, m200, optional c200), inside the square field of side ``field_size``."""
+    half = field_size / 2.0
     x0, y0 = main["x"], main["y"]
     c200 = main.get("c200", float(geometry.concentration(main["m200"])))
     theta_s, _ = nfw_scales(main["m200"], c200, geometry)
@@ -110,6 +102,7 @@ class Simulator:
         seed = f.seed if seed is None else int(seed)
         rng = realisation_rngs(seed, k)
         geo = self.geometry
+        truth = f.truth()
         gal, con = f.galaxies, f.contaminants
         half = gal.field_size / 2.0
 
@@ -126,13 +119,15 @@ class Simulator:
             z = smail_distribution(gal.redshift.z_med).rvs(size=n_bg, random_state=rng["redshifts"])
         n_mem = int(round(con.member_fraction * n_bg))
         if n_mem:
-            mx, my = sample_members(rng["members"], n_mem, f, geo)
+            mx, my = sample_members(
+                rng["members"], n_mem, next(iter(truth.values())), gal.field_size, geo
+            )
             x, y = np.concatenate([x, mx]), np.concatenate([y, my])
             z = np.concatenate([z, np.full(n_mem, f.z_lens)])
         member = np.arange(x.size) >= n_bg
         beta = geo.beta(z)
 
-        kappa, gamma = total_kappa_gamma(truth_halos(f), x, y, beta, geo)
+        kappa, gamma = total_kappa_gamma(halos_from_truth(truth), x, y, beta, geo)
         kappa, gamma = kappa[0], gamma[0]
         e_int = draw_intrinsic(rng["shapes"], x.size, gal.sigma_int)
         e_img = lens_shape(e_int, gamma, 1.0 - kappa)
@@ -174,7 +169,7 @@ class Simulator:
                 "n_background": n_bg,
                 "n_members": n_mem,
                 "shape_bias": [float(bias.real), float(bias.imag)],
-                "truth": f.truth(),
+                "truth": truth,
                 "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),
                 "bayeswl_version": __version__,
             }

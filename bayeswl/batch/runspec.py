@@ -38,7 +38,8 @@ _RUN_KEYS = {
 
 
 def deep_merge(base: dict, over: dict) -> dict:
-    """``base`` updated by ``over`` recursively; a ``None`` value in ``over`` deletes the key."""
+    """``base`` updated by ``over`` recursively; a ``None`` value in ``over`` deletes the key,
+    and a mapping with ``replace: true`` replaces the mapping it meets instead of merging."""
     out = copy.deepcopy(base)
     for k, v in (over or {}).items():
         if v is None:

@@ -11,8 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..cosmology import LensGeometry  # noqa: E402
-from ..lensing import Halo, reduced_shear, total_kappa_gamma  # noqa: E402
-from ..profiles import get_profile  # noqa: E402
+from ..lensing import halos_from_truth, reduced_shear, total_kappa_gamma  # noqa: E402
 
 
 def shear_whiskers(
@@ -26,10 +25,7 @@ def shear_whiskers(
     title: str = "",
 ) -> Path:
     """The reduced-shear whisker map of the paper's Fig. 1: sticks of length ∝ |g| at arg(g)/2."""
-    halos = [
-        Halo(get_profile(s["profile"]), {k: v for k, v in s.items() if k != "profile"})
-        for s in truth.values()
-    ]
+    halos = halos_from_truth(truth)
     half = field_size / 2.0
     ax1 = np.linspace(-half, half, n_grid)
     gx, gy = np.meshgrid(ax1, ax1)

@@ -7,11 +7,10 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-
 from .. import __version__
 from ..analysis.study import DIRECTIONS, analyse, collect
 from ..batch.store import RunStore
+from ..catalogue import plain
 from ..errors import BayeswlInputError
 from ..estimators import ESTIMATORS
 from ..results import load_result
@@ -30,19 +29,6 @@ def _fmt(v, nd=2, sign=True):
 
 def _pm(v, e, nd=2):
     return f"{_fmt(v, nd)} ± {_fmt(e, nd, sign=False)}"
-
-
-def _clean(obj):
-    """JSON-safe: NaN/inf → None, numpy → builtins."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def _xlabel(a, x):
@@ -86,7 +72,7 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         "first_fit": {"key": first["key"], "arviz_summary": json.loads(summ.to_json())},
         "figures": {k: v.name for k, v in figs.items()},
     }
-    report = _clean(report)
+    report = plain(report, nonfinite_to_none=True)
     (out / "report.json").write_text(json.dumps(report, indent=1))
     blocks = _blocks(a, report, figs, summ)
     (out / "report.md").write_text(_markdown(blocks))
