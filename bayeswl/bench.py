@@ -4,8 +4,9 @@
   batched (compiled kernel) vs a plain per-point numpy evaluation.
 * likelihood: ln L per parameter point (baseline 2-halo model), batched vs one point at a time
   vs the numpy path.
-* fit: the baseline 2-halo NFW fit (nlive 500, dlogz 0.1 unless --quick): wall/CPU time,
-  ncall, µs per likelihood point, and the share of time spent in the likelihood.
+* fit: the baseline 2-halo NFW fit at the shipped settings, median CPU time over 5 seeds,
+  ncall, the share of time spent in the likelihood, and the ratios to the same fit with
+  dynesty's point-by-point random walk and with the numpy likelihood.
 * batch: fits per hour of a shrunk study with 1 and 2 workers.
 
 Timings are medians of repeats; no number here is asserted by a test.
@@ -153,34 +154,59 @@ class _CountingLike:
 
 
 def bench_fit(quick: bool) -> dict:
+    """The baseline fit at the shipped settings (models/nfw_main_sub.yaml), seeds 0-4.
+
+    Baselines in the same run, one seed each: the same sampler settings with dynesty's own
+    point-by-point random walk (queue_size 1), and, unless ``quick``, with the numpy likelihood.
+    """
     from .fit import sampler_settings
-    from .likelihood import PriorTransform
+    from .likelihood import PriorTransform, ShearLikelihood
     from .sampling import run_nested
 
     _, model, space, like = _baseline()
-    settings = sampler_settings(model, nlive=150 if quick else 500)
-    settings["dlogz"] = 0.1
-    counting = _CountingLike(like)
-    t0, c0 = time.perf_counter(), time.process_time()
-    run = run_nested(counting, PriorTransform(space), space.ndim, settings, progress=False)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    shipped = sampler_settings(model)
+    if quick:
+        shipped["nlive"] = max(50, shipped["nlive"] // 2)
+
+    def one(likelihood, settings):
+        counting = _CountingLike(likelihood)
+        c0 = time.process_time()
+        run = run_nested(counting, PriorTransform(space), space.ndim, settings, progress=False)
+        cpu = time.process_time() - c0
+        return {"cpu_s": cpu, "ncall": run.ncall, "logz": run.logz, "logzerr": run.logzerr,
+                "likelihood_s": counting.seconds, "points": counting.calls}  # fmt: skip
+
+    like.batch(space.transform(np.full((2, space.ndim), 0.5)))  # load the compiled kernel
+    runs = [one(like, {**shipped, "seed": s}) for s in range(2 if quick else 5)]
+    med = float(np.median([r["cpu_s"] for r in runs]))
+    lik_share = float(np.median([r["likelihood_s"] / r["cpu_s"] for r in runs]))
+    out = {
+        "settings": {
+            k: shipped[k]
+            for k in ("method", "nlive", "sample", "walks", "queue_size", "facc", "dlogz")
+        },  # fmt: skip
+        "seeds": len(runs),
+        "cpu_s_median": med,
+        "cpu_s_per_seed": [r["cpu_s"] for r in runs],
+        "ncall_median": float(np.median([r["ncall"] for r in runs])),
+        "logz_per_seed": [r["logz"] for r in runs],
+        "logzerr_median": float(np.median([r["logzerr"] for r in runs])),
+        "likelihood_share": lik_share,
+        "outside_likelihood_share": 1.0 - lik_share,
+        "us_per_point_total": 1e6 * med / float(np.median([r["points"] for r in runs])),
+    }
+    point_by_point = one(like, {**shipped, "seed": 0, "queue_size": 1})
+    out["dynesty_rwalk_point_by_point"] = point_by_point
+    out["ratio_point_by_point_vs_batched"] = point_by_point["cpu_s"] / runs[0]["cpu_s"]
+    if not quick:
+        numpy_like = ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma)
+        ref = one(numpy_like, {**shipped, "seed": 0})
+        out["numpy_likelihood"] = ref
+        out["ratio_numpy_vs_shipped"] = ref["cpu_s"] / runs[0]["cpu_s"]
     import resource
 
-    rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {
-        "peak_rss_mib": rss_mib,
-        "nlive": settings["nlive"],
-        "sample": settings["sample"],
-        "walks": settings["walks"],
-        "wall_s": wall,
-        "cpu_s": cpu,
-        "ncall": run.ncall,
-        "logz": run.logz,
-        "logzerr": run.logzerr,
-        "us_per_call_total": 1e6 * wall / counting.calls,
-        "us_per_call_likelihood": 1e6 * counting.seconds / counting.calls,
-        "likelihood_share": counting.seconds / wall,
-    }
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
 
 
 def bench_batch(quick: bool) -> dict:

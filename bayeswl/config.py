@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .cosmology import make_cosmology
 from .errors import BayeswlInputError
@@ -283,15 +283,26 @@ class LikelihoodSpec(_Strict):
 
 class SamplerSpec(_Strict):
     method: Literal["static", "dynamic"] = "static"
-    nlive: int = Field(250, ge=10)
+    nlive: int = Field(200, ge=10)
     bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
     sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
-    walks: int | None = Field(10, ge=1)
+    walks: int | None = Field(40, ge=1)
     slices: int | None = Field(None, ge=1)
+    queue_size: int = Field(20, ge=1, description="rwalk chains advanced together, batched")
+    facc: float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")
     dlogz: float = Field(0.1, gt=0)
+    nlive_batch: int | None = Field(None, ge=10, description="dynamic: live points per batch")
+    maxbatch: int | None = Field(None, ge=0, description="dynamic: number of batches")
+    pfrac: float = Field(0.8, ge=0, le=1, description="dynamic: posterior share of the weight")
     maxcall: int | None = Field(None, ge=1)
     seed: int = Field(0, ge=0)
     checkpoint_every: float = Field(60.0, gt=0, description="seconds")
+
+    @model_validator(mode="after")
+    def _queue_within_live_points(self):
+        if self.queue_size > self.nlive:
+            raise ValueError(f"queue_size {self.queue_size} exceeds nlive {self.nlive}")
+        return self
 
 
 class ModelHalo(_Strict):

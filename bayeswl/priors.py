@@ -149,9 +149,24 @@ class Circle(Prior):
             raise ValueError(f"radius must be > 0, got {self.radius}")
 
     def transform(self, u):
-        r = self.radius * np.sqrt(u[:, 0])
-        t = 2.0 * np.pi * u[:, 1]
-        return np.stack([self.x0 + r * np.cos(t), self.y0 + r * np.sin(t)], axis=1)
+        """Shirley & Chiu (1997) concentric map of the unit square onto the disc.
+
+        It preserves area (uniform in the square -> uniform in the disc) and maps the square's
+        centre to the disc's centre, so a posterior blob near (x0, y0) stays a compact blob in the
+        unit cube. The polar map (r = R sqrt(u0), phi = 2 pi u1) would spread such a blob into a
+        slab across all phi, cut by the phi = 0 seam, where random-walk proposals mix badly.
+        """
+        a = 2.0 * u[:, 0] - 1.0
+        b = 2.0 * u[:, 1] - 1.0
+        outer_a = np.abs(a) > np.abs(b)
+        r = np.where(outer_a, a, b)  # |r| >= the other coordinate, so r = 0 only at the centre
+        t = np.where(outer_a, b, a) / np.where(r == 0.0, 1.0, r)
+        phi = np.where(outer_a, (np.pi / 4) * t, np.pi / 2 - (np.pi / 4) * t)
+        r *= self.radius
+        out = np.empty((u.shape[0], 2))
+        out[:, 0] = self.x0 + r * np.cos(phi)
+        out[:, 1] = self.y0 + r * np.sin(phi)
+        return out
 
     def log_density(self, v):
         inside = np.hypot(v[:, 0] - self.x0, v[:, 1] - self.y0) <= self.radius

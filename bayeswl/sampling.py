@@ -2,11 +2,12 @@
 
 :func:`run_nested` takes a picklable log-likelihood with a vectorised ``batch`` method, a picklable
 prior transform, and plain settings, and returns a :class:`NestedRun` of numpy arrays. The nlive
-initial live points are drawn from the seeded ``rstate`` and evaluated in one batched call;
-proposal chains (rwalk, slice) then call the likelihood one point at a time, as dynesty's
-internal samplers require. Checkpoints are written every ``checkpoint_every`` seconds with
-dynesty's own save (write to a temporary file, then rename); ``resume=True`` continues an
-interrupted run from its checkpoint.
+initial live points are drawn from the seeded ``rstate`` and evaluated in one batched call.
+With ``sample: rwalk`` and ``queue_size`` > 1 the random walks of a whole proposal queue advance
+in lockstep (:class:`BatchedRandomWalk`), one batched likelihood call per step; otherwise
+dynesty's own samplers call the likelihood one point at a time. Checkpoints are written every
+``checkpoint_every`` seconds with dynesty's own save (write to a temporary file, then rename);
+``resume=True`` continues an interrupted run from its checkpoint.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from typing import Any
 
 import dynesty
 import numpy as np
+from dynesty.internal_samplers import RWalkSampler, SamplerReturn
+from dynesty.utils import get_random_generator
 
 
 @dataclass
@@ -47,8 +50,123 @@ class NestedRun:
         return w / w.sum()
 
 
-def _sampler_kwargs(settings: dict[str, Any]) -> dict[str, Any]:
+class BatchedRandomWalk(RWalkSampler):
+    """dynesty's random walk, advanced in lockstep for the whole proposal queue.
+
+    Each of the ``queue_size`` chains starts at a live point and takes exactly ``walks`` steps,
+    proposed uniformly in the bounding ellipsoid of its start (scaled by the tuned ``scale``) and
+    accepted when ln L > ln L*, exactly as :class:`dynesty.internal_samplers.RWalkSampler`
+    does; dynesty's ``tune`` (inherited) adapts the scale to the target acceptance. The
+    difference is the cost: every step of all chains is one vectorised prior transform and one
+    vectorised likelihood call (``loglike.batch``, ``transform.batch``) instead of one Python
+    round trip per point, so the work happens here in :meth:`prepare_sampler` and
+    :meth:`sample` only hands the finished results back to dynesty's queue. ``ncalls`` counts
+    likelihood evaluations (proposals outside the unit cube are rejected without one).
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.loglike = kwargs["loglike"]
+        self.transform = kwargs["transform"]
+
+    def prepare_sampler(
+        self,
+        loglstar=None,
+        points=None,
+        axes=None,
+        seeds=None,
+        prior_transform=None,
+        loglikelihood=None,
+        nested_sampler=None,
+    ):
+        rng = get_random_generator(seeds[0])
+        u = np.array(points, dtype=float)
+        ax = np.array(axes, dtype=float)
+        q, n = u.shape
+        nc = ax.shape[1]
+        periodic = self.sampler_kwargs.get("periodic")
+        v = np.full_like(u, np.nan)
+        logl = np.full(q, np.nan)
+        n_accept = np.zeros(q, dtype=int)
+        n_reject = np.zeros(q, dtype=int)
+        ncall = np.zeros(q, dtype=int)
+        for _ in range(self.sampler_kwargs["walks"]):
+            z = rng.standard_normal((q, nc))
+            r = rng.random(q) ** (1.0 / nc) / np.linalg.norm(z, axis=1)
+            prop = u.copy()
+            prop[:, :nc] += self.scale * np.einsum("qij,qj->qi", ax, z * r[:, None])
+            if n > nc:
+                prop[:, nc:] = rng.random((q, n - nc))
+            if periodic is not None:
+                prop[:, periodic] = np.mod(prop[:, periodic], 1.0)
+            inside = np.all((prop > 0.0) & (prop < 1.0), axis=1)
+            ok = np.flatnonzero(inside)
+            vp = self.transform.batch(prop[ok])
+            lp = np.asarray(self.loglike.batch(vp), dtype=float)
+            ncall[ok] += 1
+            acc = lp > loglstar
+            take = ok[acc]
+            u[take], v[take], logl[take] = prop[take], vp[acc], lp[acc]
+            n_accept[take] += 1
+            n_reject += 1
+            n_reject[take] -= 1
+        stuck = np.flatnonzero(n_accept == 0)
+        if stuck.size:  # no step accepted: the start point itself (as dynesty re-evaluates it)
+            v[stuck] = self.transform.batch(u[stuck])
+            logl[stuck] = self.loglike.batch(v[stuck])
+            ncall[stuck] += 1
+        return [
+            SamplerReturn(
+                u=u[i],
+                v=v[i],
+                logl=float(logl[i]),
+                ncalls=int(ncall[i]),
+                evaluation_history=[],
+                tuning_info={
+                    "accept": int(n_accept[i]),
+                    "reject": int(n_reject[i]),
+                    "scale": self.scale,
+                },
+                proposal_stats={"n_accept": int(n_accept[i]), "n_reject": int(n_reject[i])},
+            )
+            for i in range(q)
+        ]
+
+    @staticmethod
+    def sample(args):
+        return args
+
+
+class _InProcessPool:
+    """The 'pool' dynesty needs for a proposal queue: plain ``map`` in this process."""
+
+    def __init__(self, size: int):
+        self.size = size
+
+    @staticmethod
+    def map(fn, iterable):
+        return map(fn, iterable)
+
+
+def _sampler_kwargs(settings: dict[str, Any], loglike=None, prior_transform=None) -> dict[str, Any]:
     kw = {"bound": settings.get("bound", "multi"), "sample": settings.get("sample", "rwalk")}
+    # a queue longer than the live set would start most walks from stale live points
+    queue = min(int(settings.get("queue_size") or 1), int(settings.get("nlive", 250)))
+    batched = (
+        kw["sample"] == "rwalk"
+        and queue > 1
+        and hasattr(loglike, "batch")
+        and hasattr(prior_transform, "batch")
+    )
+    if batched:
+        kw["sample"] = BatchedRandomWalk(
+            walks=int(settings.get("walks") or 25), loglike=loglike, transform=prior_transform
+        )
+    if queue > 1:
+        kw["pool"] = _InProcessPool(queue)
+        kw["queue_size"] = queue
+    if settings.get("facc") is not None:
+        kw["facc"] = float(settings["facc"])
     if settings.get("walks") is not None and kw["sample"] == "rwalk":
         kw["walks"] = int(settings["walks"])
     if settings.get("slices") is not None and kw["sample"] in ("slice", "rslice"):
@@ -75,9 +193,11 @@ def run_nested(
 ) -> NestedRun:
     """Run static or dynamic nested sampling and collect the results.
 
-    ``settings`` keys: method (static|dynamic), nlive, bound, sample, walks, slices, dlogz,
-    maxcall, seed, checkpoint_every [s]. ``progress=None`` shows dynesty's progress bar only when
-    stderr is a terminal.
+    ``settings`` keys: method (static|dynamic), nlive, bound, sample, walks, slices,
+    queue_size, dlogz, maxcall, seed, checkpoint_every [s]; for dynamic runs also nlive_batch,
+    maxbatch (a fixed number of batches; None: dynesty's stopping rule) and pfrac (the posterior
+    share of the batch weight, 1 = posterior only). ``progress=None`` shows dynesty's progress
+    bar only when stderr is a terminal.
     """
     method = settings.get("method", "static")
     nlive = int(settings.get("nlive", 250))
@@ -89,7 +209,7 @@ def run_nested(
     ckpt = None if checkpoint_file is None else str(checkpoint_file)
     every = float(settings.get("checkpoint_every", 60.0))
     t0 = time.process_time()
-    kwargs = _sampler_kwargs(settings)
+    kwargs = _sampler_kwargs(settings, loglike, prior_transform)
     resumed = resume and ckpt is not None and Path(ckpt).exists()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -103,7 +223,7 @@ def run_nested(
         }
         if method == "static":
             if resumed:
-                sampler = dynesty.NestedSampler.restore(ckpt)
+                sampler = dynesty.NestedSampler.restore(ckpt, pool=kwargs.get("pool"))
             else:
                 u0 = rstate.random((nlive, ndim))
                 v0 = _batched(prior_transform, u0)
@@ -120,12 +240,23 @@ def run_nested(
             sampler.run_nested(dlogz=dlogz, **common)
         elif method == "dynamic":
             if resumed:
-                sampler = dynesty.DynamicNestedSampler.restore(ckpt)
+                sampler = dynesty.DynamicNestedSampler.restore(ckpt, pool=kwargs.get("pool"))
             else:
                 sampler = dynesty.DynamicNestedSampler(
                     loglike, prior_transform, ndim, nlive=nlive, rstate=rstate, **kwargs
                 )
-            sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **common)
+            maxbatch = settings.get("maxbatch")
+            dyn = {
+                "nlive_batch": int(settings.get("nlive_batch") or nlive),
+                "wt_kwargs": {"pfrac": float(settings.get("pfrac", 0.8))},
+                "maxbatch": None if maxbatch is None else int(maxbatch),
+                "use_stop": maxbatch is None,
+            }
+            if not resumed:
+                u0 = rstate.random((nlive, ndim))
+                v0 = _batched(prior_transform, u0)
+                dyn["live_points"] = [u0, v0, _batched(loglike, v0)]
+            sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **dyn, **common)
         else:
             raise ValueError(f"unknown sampling method {method!r}")
     res = sampler.results

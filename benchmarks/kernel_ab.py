@@ -30,7 +30,7 @@ def main() -> None:
     theta = np.ascontiguousarray(
         space.transform(np.random.default_rng(2).uniform(size=(256, space.ndim)))
     )
-    strict = numba.njit(fastmath=False)(kernel._make_kernel(kernel.f_hb_bits))
+    strict = numba.njit(fastmath=False)(kernel._make_kernel(exact=False))
     out = np.empty(len(theta))
     args = (
         theta,

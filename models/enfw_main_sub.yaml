@@ -28,10 +28,12 @@ likelihood:
   exclude_members: false
 sampler:
   method: static
-  nlive: 250
+  nlive: 200
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 10
-  dlogz: 0.1
+  walks: 40             # steps per new live point; 10 left widths ~10% too narrow
+  facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
+  queue_size: 20        # walks advanced together, one batched likelihood call per step
+  dlogz: 0.1            # settings measured in docs/performance.md
   seed: 1
   checkpoint_every: 60

@@ -66,11 +66,13 @@ def _two_mass_model(statement: bool):
 SETTINGS = {"nlive": 300, "sample": "rwalk", "walks": 20, "dlogz": 0.01, "seed": 3}
 
 
+@pytest.mark.parametrize("queue_size", [1, 20], ids=["dynesty-rwalk", "batched-rwalk"])
 @pytest.mark.parametrize("statement", [False, True])
-def test_evidence_uniform_prior_gaussian_likelihood(statement):
+def test_evidence_uniform_prior_gaussian_likelihood(statement, queue_size):
     space = ModelSpace(_two_mass_model(statement))
     like = GaussianLogL([7.0, 4.0], [0.4, 0.4])  # 5.3σ from the line main = sub
-    run = run_nested(like, PriorTransform(space), space.ndim, SETTINGS, progress=False)
+    settings = {**SETTINGS, "queue_size": queue_size}
+    run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
     ev = corrected_evidence(run.logz, run.logzerr, space)
     analytic = -np.log(10.0 * 10.0) - (np.log(0.5) if statement else 0.0)
     assert abs(ev["logz"] - analytic) < EVIDENCE_SIGMAS * ev["logzerr"]
@@ -101,7 +103,16 @@ def test_circle_prior_is_uniform_in_disc_and_normalised():
     v = c.transform(u)
     r2 = ((v[:, 0]) ** 2 + (v[:, 1] - 49) ** 2) / 25.0**2
     assert stats.kstest(r2, "uniform").pvalue > 0.01
+    phi = np.arctan2(v[:, 1] - 49, v[:, 0])
+    assert stats.kstest(phi, "uniform", args=(-np.pi, 2 * np.pi)).pvalue > 0.01
     assert np.allclose(c.log_density(v), -np.log(np.pi * 625.0))
+    # the concentric map: centre to centre, edges to the rim, and no seam (Lipschitz)
+    assert np.allclose(c.transform(np.array([[0.5, 0.5]])), [[0.0, 49.0]])
+    edge = c.transform(np.array([[1.0, 0.3], [0.0, 0.9], [0.2, 1.0], [0.7, 0.0]]))
+    assert np.allclose(np.hypot(edge[:, 0], edge[:, 1] - 49), 25.0)
+    du = 1e-6 * np.random.default_rng(6).normal(size=u.shape)
+    step = np.hypot(*(c.transform(np.clip(u + du, 0, 1)) - v).T) / np.hypot(*du.T)
+    assert step.max() < 4 * 25.0
     model = model_from_dict(
         {
             "halos": {
@@ -326,3 +337,31 @@ def test_dynamic_sampling_evidence():
     run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
     assert run.method == "dynamic"
     assert abs(run.logz + np.log(100.0)) < EVIDENCE_SIGMAS * run.logzerr
+
+
+def test_batched_random_walk_posterior_matches_analytic_gaussian():
+    """Lockstep batched rwalk: posterior mean and σ of a Gaussian likelihood in a flat prior."""
+    space = ModelSpace(_two_mass_model(False))
+    like = GaussianLogL([7.0, 4.0], [0.4, 0.25])
+    settings = {**SETTINGS, "nlive": 400, "queue_size": 40, "walks": 25, "dlogz": 0.1}
+    run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+    w = run.weights()
+    mean = w @ run.samples
+    sd = np.sqrt(w @ (run.samples - mean) ** 2)
+    assert np.all(np.abs(mean - like.mu) < 0.15 * like.sigma)
+    assert np.all(np.abs(sd / like.sigma - 1) < 0.12)
+    again = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+    assert np.array_equal(again.samples, run.samples) and again.logz == run.logz
+
+
+def test_dynamic_posterior_batches_keep_evidence():
+    space = ModelSpace(_two_mass_model(True))
+    like = GaussianLogL([7.0, 4.0], [0.4, 0.4])
+    settings = {**SETTINGS, "method": "dynamic", "nlive": 150, "queue_size": 15,
+                "maxbatch": 2, "pfrac": 1.0}  # fmt: skip
+    run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+    ev = corrected_evidence(run.logz, run.logzerr, space)
+    assert abs(ev["logz"] + np.log(100.0) - np.log(2.0)) < EVIDENCE_SIGMAS * ev["logzerr"]
+    # the batches add posterior samples: more effective samples than one nlive-150 run gives
+    w = run.weights()
+    assert 1.0 / np.sum(w**2) > 1.5 * 150

@@ -1,5 +1,6 @@
 """The likelihood: fused compiled kernel vs the numpy reference, tables, and the numba fallback."""
 
+import os
 import subprocess
 import sys
 
@@ -143,3 +144,29 @@ def test_vectorised_prior_transform_equals_per_prior():
             if b.cols:
                 cols = list(b.cols)
                 assert np.array_equal(v[:, cols], b.prior.transform(u[:, cols]))
+
+
+def test_compiled_kernel_is_reused_from_numba_cache(tmp_path):
+    """A second process loads the fused kernel from numba's cache instead of recompiling it
+    (the cache key must not depend on per-process ids, e.g. of a captured numba function)."""
+    code = (
+        "import numpy as np\n"
+        "from bayeswl.config import load_field, load_model\n"
+        "from bayeswl.likelihood import build_likelihood\n"
+        "from bayeswl.model import ModelSpace\n"
+        "from bayeswl.profiles import _nfw_kernel as k\n"
+        "from bayeswl.simulate import simulate\n"
+        f"cat = simulate(load_field('{REPO}/runs/fields/baseline.yaml'), 0)\n"
+        f"space = ModelSpace(load_model('{REPO}/models/nfw_main_sub.yaml'))\n"
+        "build_likelihood(space, cat).batch(space.transform(np.full((2, 8), 0.4)))\n"
+        "s = k.nfw_family_loglike.stats\n"
+        "print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    counts = []
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        counts.append(tuple(int(c) for c in r.stdout.split()))
+    assert counts[0] == (0, 1)  # compiled and written to the empty cache
+    assert counts[1] == (1, 0)  # loaded

@@ -163,11 +163,13 @@ def f_hb_exact(q, tables, buf, ibuf):
     return f, 4.0 * h / q
 
 
-def _make_kernel(radial):
-    """The fused kernel around one radial evaluator (tables, or the exact forms for tests).
+def _make_kernel(exact: bool):
+    """The fused kernel with the tabulated radial functions, or with the exact forms (tests).
 
-    A factory rather than a run-time flag: a branch between the two in the inner loop stops
-    numba inlining them and costs a factor 2.5.
+    ``exact`` is a closure constant, so numba compiles the branch away (a run-time flag in the
+    inner loop stops it inlining the radial functions and costs a factor 2.5). The closure holds
+    only that bool: a captured numba function would be pickled into numba's cache key with a
+    per-process id, so the cache would never hit and every process would recompile (2.4 s).
     """
 
     def nfw_family_loglike(theta, fixed, spec, consts, x, y, e1, e2, beta, inv_s2, tables, out):
@@ -246,7 +248,10 @@ def _make_kernel(radial):
                         r2 = dx * dx + dy * dy
                         if r2 < rmin2:
                             r2 = rmin2
-                        f, hb = radial(r2 * inv_ts2[j], tables, buf, ibuf)
+                        if exact:
+                            f, hb = f_hb_exact(r2 * inv_ts2[j], tables, buf, ibuf)
+                        else:
+                            f, hb = f_hb_bits(r2 * inv_ts2[j], tables, buf, ibuf)
                         gt = ks[j] * (hb - 2.0 * f)
                         kap += 2.0 * ks[j] * f
                         g1 -= gt * (dx * dx - dy * dy) / r2
@@ -259,7 +264,10 @@ def _make_kernel(radial):
                         r2 = a * xp * xp + b * yp * yp
                         if r2 < 1e-8:
                             r2 = 1e-8
-                        f, hb = radial(r2 * inv_ts2[j], tables, buf, ibuf)
+                        if exact:
+                            f, hb = f_hb_exact(r2 * inv_ts2[j], tables, buf, ibuf)
+                        else:
+                            f, hb = f_hb_bits(r2 * inv_ts2[j], tables, buf, ibuf)
                         kk = 2.0 * ks[j] * f
                         kb = ks[j] * hb
                         ax2 = a * a * xp * xp / r2
@@ -296,8 +304,8 @@ if HAVE_NUMBA:
     # reassociation and FMA contraction let LLVM vectorise the sums (21 → 17 µs per point,
     # measured A/B); no nnan/ninf, so the −∞ guard for non-finite values stays
     nfw_family_loglike = numba.njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})(
-        _make_kernel(f_hb_bits)
+        _make_kernel(exact=False)
     )
-    nfw_family_loglike_exact = numba.njit(cache=True)(_make_kernel(f_hb_exact))
+    nfw_family_loglike_exact = numba.njit(cache=True)(_make_kernel(exact=True))
 else:  # pragma: no cover
     nfw_family_loglike = nfw_family_loglike_exact = None
