@@ -12,6 +12,7 @@ dynesty's own samplers call the likelihood one point at a time. Checkpoints are 
 
 from __future__ import annotations
 
+import copy
 import sys
 import time
 import warnings
@@ -68,6 +69,17 @@ class BatchedRandomWalk(RWalkSampler):
         super().__init__(**kwargs)
         self.loglike = kwargs["loglike"]
         self.transform = kwargs["transform"]
+
+    def __deepcopy__(self, memo):
+        # dynesty deep-copies its internal sampler; the likelihood and prior transform are
+        # shared, not copied (a copy would also hide them from callers that instrument them)
+        memo[id(self.loglike)] = self.loglike
+        memo[id(self.transform)] = self.transform
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        return new
 
     def prepare_sampler(
         self,

@@ -36,27 +36,17 @@ from bayeswl.simulate import simulate
 REPO = Path(__file__).resolve().parents[1]
 POSITIONS = ("main.x", "main.y", "sub1.x", "sub1.y")
 STATIC = {"method": "static"}
+RW = {"sample": "rwalk", "facc": 0.5}  # dynesty's defaults for rwalk
 CANDIDATES = [
-    {
-        "method": "dynamic",
-        "nlive": 150,
-        "walks": 40,
-        "queue_size": 15,
-        "facc": 0.3,
-        "maxbatch": 2,
-        "pfrac": 1.0,
-    },
-    {
-        "method": "dynamic",
-        "nlive": 200,
-        "walks": 30,
-        "queue_size": 20,
-        "facc": 0.3,
-        "maxbatch": 1,
-        "pfrac": 1.0,
-    },
-    {**STATIC, "nlive": 250, "walks": 30, "queue_size": 25, "facc": 0.25},
-]
+    {**STATIC, **RW, "nlive": 250, "walks": 10, "queue_size": 1},  # the previous default
+    {**STATIC, **RW, "nlive": 250, "walks": 10, "queue_size": 25},
+    {**STATIC, **RW, "nlive": 250, "walks": 25, "queue_size": 25},
+    {**STATIC, **RW, "nlive": 250, "walks": 25, "queue_size": 25, "facc": 0.3},
+    {**STATIC, **RW, "nlive": 300, "walks": 25, "queue_size": 30, "facc": 0.3},
+    {**STATIC, **RW, "nlive": 200, "walks": 40, "queue_size": 20, "facc": 0.3},  # shipped
+    {"method": "dynamic", **RW, "nlive": 200, "walks": 30, "queue_size": 20, "facc": 0.3,
+     "maxbatch": 1, "pfrac": 1.0},
+]  # fmt: skip
 
 
 def _moments(samples: np.ndarray, weights: np.ndarray, idx: list[int]):
@@ -127,7 +117,7 @@ def mcmc_reference(space, like, transform, run, idx, nsteps: int, seed: int = 7)
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--json")
-    ap.add_argument("--quick", action="store_true", help="2 seeds, smaller references")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 2 seeds, smaller references")
     a = ap.parse_args()
     cat = simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0)
     model = load_model(REPO / "models/nfw_main_sub.yaml")
@@ -141,7 +131,7 @@ def main() -> None:
     ref = _fit(space, like, ref_set, idx)
     print(f"evidence reference nlive {ref_set['nlive']}: ln Z = {ref['logz']:.3f} ± "
           f"{ref['logzerr']:.3f}, {ref['cpu_s']:.1f} CPU-s, ncall {ref['ncall']}")  # fmt: skip
-    mc = mcmc_reference(space, like, transform, ref["run"], idx, 3000 if a.quick else 30000)
+    mc = mcmc_reference(space, like, transform, ref["run"], idx, 10000 if a.quick else 30000)
     print(f"posterior reference: stretch-move MCMC, 64 walkers × {mc['steps']} steps, "
           f"{mc['cpu_s']:.0f} CPU-s; its errors: mean {np.max(mc['err_mean_over_sd']):.3f} σ, "
           f"σ {100 * np.max(mc['err_sd_rel']):.1f}%")  # fmt: skip

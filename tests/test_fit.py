@@ -344,7 +344,11 @@ def test_batched_random_walk_posterior_matches_analytic_gaussian():
     space = ModelSpace(_two_mass_model(False))
     like = GaussianLogL([7.0, 4.0], [0.4, 0.25])
     settings = {**SETTINGS, "nlive": 400, "queue_size": 40, "walks": 25, "dlogz": 0.1}
+    seen = []
+    like.batch = lambda v, _f=like.batch: seen.append(np.atleast_2d(v).shape[0]) or _f(v)
     run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+    # the walks evaluate the caller's likelihood object (dynesty's deep copy shares it)
+    assert run.ncall - 100 <= sum(seen) <= run.ncall + settings["nlive"] + 100
     w = run.weights()
     mean = w @ run.samples
     sd = np.sqrt(w @ (run.samples - mean) ** 2)
