@@ -44,8 +44,14 @@ CANDIDATES = [
     {**STATIC, **RW, "nlive": 250, "walks": 25, "queue_size": 25, "facc": 0.3},
     {**STATIC, **RW, "nlive": 300, "walks": 25, "queue_size": 30, "facc": 0.3},
     {**STATIC, **RW, "nlive": 200, "walks": 40, "queue_size": 20, "facc": 0.3},  # shipped
+    {**STATIC, **RW, "nlive": 250, "walks": 40, "queue_size": 25},
+    {**STATIC, **RW, "nlive": 400, "walks": 15, "queue_size": 40},
     {"method": "dynamic", **RW, "nlive": 200, "walks": 30, "queue_size": 20, "facc": 0.3,
      "maxbatch": 1, "pfrac": 1.0},
+    {"method": "dynamic", **RW, "nlive": 250, "walks": 20, "queue_size": 25, "maxbatch": 2,
+     "pfrac": 1.0},
+    {"method": "dynamic", **RW, "nlive": 150, "walks": 40, "queue_size": 15, "facc": 0.3,
+     "maxbatch": 2, "pfrac": 1.0},
 ]  # fmt: skip
 
 
