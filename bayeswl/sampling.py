@@ -99,10 +99,10 @@ class BatchedRandomWalk(RWalkSampler):
         periodic = self.sampler_kwargs.get("periodic")
         v = np.full_like(u, np.nan)
         logl = np.full(q, np.nan)
+        walks = self.sampler_kwargs["walks"]
         n_accept = np.zeros(q, dtype=int)
-        n_reject = np.zeros(q, dtype=int)
         ncall = np.zeros(q, dtype=int)
-        for _ in range(self.sampler_kwargs["walks"]):
+        for _ in range(walks):
             z = rng.standard_normal((q, nc))
             r = rng.random(q) ** (1.0 / nc) / np.linalg.norm(z, axis=1)
             prop = u.copy()
@@ -120,8 +120,7 @@ class BatchedRandomWalk(RWalkSampler):
             take = ok[acc]
             u[take], v[take], logl[take] = prop[take], vp[acc], lp[acc]
             n_accept[take] += 1
-            n_reject += 1
-            n_reject[take] -= 1
+        n_reject = walks - n_accept  # every step not accepted (outside the cube or ln L <= L*)
         stuck = np.flatnonzero(n_accept == 0)
         if stuck.size:  # no step accepted: the start point itself (as dynesty re-evaluates it)
             v[stuck] = self.transform.batch(u[stuck])
@@ -193,6 +192,13 @@ def _batched(fn, points: np.ndarray) -> np.ndarray:
     return np.array([fn(p) for p in points])
 
 
+def _initial_live_points(rstate, nlive: int, ndim: int, prior_transform, loglike) -> list:
+    """nlive uniform unit-cube points with their parameters and ln L, each in one batched call."""
+    u0 = rstate.random((nlive, ndim))
+    v0 = _batched(prior_transform, u0)
+    return [u0, v0, _batched(loglike, v0)]
+
+
 def run_nested(
     loglike,
     prior_transform,
@@ -237,16 +243,13 @@ def run_nested(
             if resumed:
                 sampler = dynesty.NestedSampler.restore(ckpt, pool=kwargs.get("pool"))
             else:
-                u0 = rstate.random((nlive, ndim))
-                v0 = _batched(prior_transform, u0)
-                l0 = _batched(loglike, v0)
                 sampler = dynesty.NestedSampler(
                     loglike,
                     prior_transform,
                     ndim,
                     nlive=nlive,
                     rstate=rstate,
-                    live_points=[u0, v0, l0],
+                    live_points=_initial_live_points(rstate, nlive, ndim, prior_transform, loglike),
                     **kwargs,
                 )
             sampler.run_nested(dlogz=dlogz, **common)
@@ -265,9 +268,9 @@ def run_nested(
                 "use_stop": maxbatch is None,
             }
             if not resumed:
-                u0 = rstate.random((nlive, ndim))
-                v0 = _batched(prior_transform, u0)
-                dyn["live_points"] = [u0, v0, _batched(loglike, v0)]
+                dyn["live_points"] = _initial_live_points(
+                    rstate, nlive, ndim, prior_transform, loglike
+                )
             sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **dyn, **common)
         else:
             raise ValueError(f"unknown sampling method {method!r}")
