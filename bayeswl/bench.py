@@ -2,8 +2,9 @@
 
 * physics: reduced shear of two NFW halos at 889 galaxies for K = 1, 64, 1024 parameter sets,
   batched (compiled kernel) vs a plain per-point numpy evaluation.
-* likelihood: ln L per parameter point (baseline 2-halo model), batched vs one point at a time
-  vs the numpy path.
+* likelihood: ln L per parameter point (baseline 2-halo model): the exact form vs option 7
+  (interleaved, ratio), batched vs one point at a time vs the numpy path.
+* models: every shipped model fitted once (CPU-s, µs per point, ratios to NFW + NFW).
 * fit: the baseline 2-halo NFW fit at the shipped settings, median CPU time over 5 seeds,
   ncall, the share of time spent in the likelihood, and the ratios to the same fit with
   dynesty's point-by-point random walk and with the numpy likelihood.
@@ -88,7 +89,7 @@ def bench_physics(quick: bool) -> dict:
                 "speedup_vs_reference": t_p / t_b,
             }
         )
-    # the fused compiled path the sampler uses (κ, γ, g, de-lensing and χ² in one loop)
+    # the compiled path the sampler uses (profile kernels, then g, de-lensing, ln L)
     theta = space.transform(rng.uniform(size=(1024, space.ndim)))
     like.batch(theta[:2])
     t_f = _median_time(lambda: like.batch(theta), 3)
@@ -100,29 +101,39 @@ def bench_physics(quick: bool) -> dict:
 
 
 def bench_likelihood(quick: bool) -> dict:
+    """ln L per point of the baseline 2-halo model: compiled exact form (shipped), compiled
+    option 7 (interleaved with it, for the ratio), one point at a time, and the numpy path."""
     from . import likelihood as lk
     from .profiles import nfw as nfw_mod
 
     _, _, space, like = _baseline()
+    opt7 = lk.CompiledLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, "option7")
     ref = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma)
     rng = np.random.default_rng(1)
     theta = space.transform(rng.uniform(size=(1024, space.ndim)))
     like.batch(theta[:4])
-    reps = 3 if quick else 5
-    t_batch = _median_time(lambda: like.batch(theta), reps) / len(theta)
-    t_single = _median_time(lambda: [like(t) for t in theta[:256]], reps) / 256
+    opt7.batch(theta[:4])
+    reps = 5 if quick else 15
+    t_exact, t_opt7 = [], []
+    for _ in range(reps):  # interleaved: the ratio is robust to noisy neighbours
+        t_exact.append(_median_time(lambda: like.batch(theta), 1) / len(theta))
+        t_opt7.append(_median_time(lambda: opt7.batch(theta), 1) / len(theta))
+    t_batch, t_o7 = float(np.median(t_exact)), float(np.median(t_opt7))
+    t_single = _median_time(lambda: [like(t) for t in theta[:256]], 3) / 256
     old = nfw_mod.USE_COMPILED
     nfw_mod.USE_COMPILED = False
     try:
-        t_numpy = _median_time(lambda: [ref(t) for t in theta[:256]], reps) / 256
+        t_numpy = _median_time(lambda: [ref(t) for t in theta[:256]], 1 if quick else 3) / 256
         t_numpy_batch = _median_time(lambda: ref.batch(theta), 1 if quick else 3) / len(theta)
     finally:
         nfw_mod.USE_COMPILED = old
     pairs = like.e.size * len(space.config.halos)
     return {
-        "path": type(like).__name__,
+        "path": f"{type(like).__name__} ({like.form})",
         "K": len(theta),
         "us_per_point_batched": 1e6 * t_batch,
+        "us_per_point_option7_batched": 1e6 * t_o7,
+        "ratio_exact_vs_option7": t_batch / t_o7,
         "us_per_point_single": 1e6 * t_single,
         "ns_per_pair_batched": 1e9 * t_batch / pairs,
         "us_per_point_numpy_reference_single": 1e6 * t_numpy,
@@ -130,6 +141,42 @@ def bench_likelihood(quick: bool) -> dict:
         "speedup_batched_vs_numpy_batched": t_numpy_batch / t_batch,
         "speedup_single_vs_numpy_single": t_numpy / t_single,
     }
+
+
+def bench_models(quick: bool) -> dict:
+    """Every shipped model fitted once to the baseline catalogue (its own sampler settings,
+    seed 0): CPU-s per fit, µs per likelihood point, ratios to NFW + NFW."""
+    from .config import load_model
+    from .fit import sampler_settings
+    from .likelihood import PriorTransform, build_likelihood
+    from .model import ModelSpace
+    from .sampling import run_nested
+
+    cat, _, _, _ = _baseline()
+    rows = {}
+    for path in sorted((REPO / "models").glob("*.yaml")):
+        model = load_model(path)
+        space = ModelSpace(model)
+        like = _CountingLike(build_likelihood(space, cat))
+        settings = {**sampler_settings(model), "seed": 0}
+        if quick:
+            settings["nlive"] = max(50, settings["nlive"] // 4)
+            settings["queue_size"] = min(settings["queue_size"], settings["nlive"])
+        like.like.batch(space.transform(np.full((2, space.ndim), 0.5)))  # load the kernels
+        c0 = time.process_time()
+        run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
+        cpu = time.process_time() - c0
+        rows[model.name] = {
+            "path": type(like.like).__name__,
+            "ndim": space.ndim,
+            "cpu_s": cpu,
+            "points": like.calls,
+            "us_per_point": 1e6 * like.seconds / max(like.calls, 1),
+        }
+    ref = rows.get("nfw_main_sub")
+    for r in rows.values():
+        r["cpu_ratio_vs_nfw_main_sub"] = r["cpu_s"] / ref["cpu_s"] if ref else float("nan")
+    return rows
 
 
 class _CountingLike:
@@ -242,6 +289,7 @@ BENCHES = {
     "physics": bench_physics,
     "likelihood": bench_likelihood,
     "fit": bench_fit,
+    "models": bench_models,
     "batch": bench_batch,
 }
 
@@ -258,7 +306,7 @@ def _print(name: str, res: dict) -> None:
             )
         f = res["fused_kernel_K1024"]
         print(
-            f"   fused compiled ln L kernel (g, de-lensing, chi2 included), K=1024: "
+            f"   compiled ln L (profile kernels, g, de-lensing, exact form), K=1024: "
             f"{f['us_per_set']:.1f} us/set {f['ns_per_pair']:.1f} ns/pair"
         )
         return

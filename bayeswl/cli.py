@@ -242,9 +242,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=2013)
     s.set_defaults(func=_cmd_make_sample)
 
-    s = sub.add_parser("bench", help="benchmarks: physics, likelihood, fit, batch")
+    s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch")
     s.add_argument(
-        "which", nargs="?", default="all", choices=["all", "physics", "likelihood", "fit", "batch"]
+        "which",
+        nargs="?",
+        default="all",
+        choices=["all", "physics", "likelihood", "models", "fit", "batch"],
     )
     s.add_argument("--json", action="store_true")
     s.add_argument("--quick", action="store_true", help="fewer repeats")

@@ -269,6 +269,9 @@ def load_field(path: str | Path) -> FieldConfig:
 
 
 class LikelihoodSpec(_Strict):
+    #: "exact": the probability of the observed shapes (calibrated); "option7": Lenstool's
+    #: source-plane χ², the paper's (its posteriors are too wide), see bayeswl.likelihood
+    form: Literal["exact", "option7"] = "exact"
     sigma_int: float = Field(0.3, gt=0, lt=1)
     sigma_shape: float = Field(0.0, ge=0, lt=1)
     z_source: float | Literal["per_galaxy"] = 1.0

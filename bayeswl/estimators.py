@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-ESTIMATORS = ("ml", "map", "mean", "median")
+ESTIMATORS = ("ml", "ml_polished", "map", "mean", "median")
 
 
 def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np.ndarray:

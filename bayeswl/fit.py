@@ -16,6 +16,7 @@ from .config import ModelConfig
 from .estimators import estimates
 from .likelihood import PriorTransform, build_likelihood
 from .model import ModelSpace
+from .polish import polish_maximum
 from .results import FitResult, write_result
 from .sampling import run_nested
 
@@ -86,6 +87,8 @@ def fit_catalogue(
     )
     log_prior = space.log_prior(run.samples)
     est = estimates(run.samples, run.logwt, run.logl, log_prior)
+    polished = polish_maximum(loglike.batch, space.transform, run.samples_u, run.logl)
+    est["ml_polished"] = polished.theta
     prov = {
         "bayeswl_version": __version__,
         "dynesty_version": run.dynesty_version,
@@ -109,6 +112,10 @@ def fit_catalogue(
         "method": run.method,
         "model_name": model.name,
         "n_galaxies": int(loglike.e.size),
+        "likelihood_form": loglike.form,
+        "logl_max_sampled": polished.logl_start,
+        "logl_max_polished": polished.logl,
+        "polish_nfev": polished.nfev,
     }
     result = FitResult(
         attrs=attrs,

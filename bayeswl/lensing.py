@@ -60,11 +60,85 @@ def reduced_shear(kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     return gamma / (1.0 - kappa)
 
 
-def _transform(e: np.ndarray, gamma: np.ndarray, one_minus_kappa, sign: float) -> np.ndarray:
+def transform_components(e1, e2, g1, g2, one_minus_kappa, sign):
+    """Numerator (n1, n2) and real denominator of the χ lensing map (``sign`` +1) or its
+    inverse (``sign`` −1), multiplied through by (1 − κ)²: the shape is (n1 + i n2)/den.
+
+    Plain arithmetic on scalars or arrays, so the numpy path and the compiled kernels run the
+    same formula: with a = 1 − κ and γ² = G1 + iG2,
+    n = a² e + 2 sign a γ + γ² e*,  den = a² + |γ|² + 2 sign a Re(γ e*).
+    """
     a = one_minus_kappa
-    num = a * a * e + sign * 2.0 * a * gamma + gamma * gamma * np.conj(e)
-    den = a * a + np.abs(gamma) ** 2 + sign * 2.0 * a * np.real(gamma * np.conj(e))
-    return num / den
+    big1 = g1 * g1 - g2 * g2
+    big2 = 2.0 * g1 * g2
+    n1 = a * a * e1 + sign * 2.0 * a * g1 + (big1 * e1 + big2 * e2)
+    n2 = a * a * e2 + sign * 2.0 * a * g2 + (big2 * e1 - big1 * e2)
+    den = a * a + g1 * g1 + g2 * g2 + sign * 2.0 * a * (g1 * e1 + g2 * e2)
+    return n1, n2, den
+
+
+def lensing_determinant(g1, g2, one_minus_kappa):
+    """det A = (1 − κ)² − |γ|² of the lens mapping: > 0 outside the critical curve (|g| < 1)."""
+    return one_minus_kappa * one_minus_kappa - (g1 * g1 + g2 * g2)
+
+
+def jacobian_b2(e1, e2, root, g1, g2, one_minus_kappa, outside):
+    """|B|² of the de-lensing Jacobian (below) on one side of the critical curve.
+
+    ``outside`` (|g| < 1): B = a(1 + s) − γ*χ; inside (|g| > 1): B = aχ − γ(1 + s), with
+    a = 1 − κ and ``root`` s = √(1 − |χ|²) of the observed shape.
+    """
+    a = one_minus_kappa
+    if outside:
+        br = a * (1.0 + root) - (g1 * e1 + g2 * e2)
+        bi = g1 * e2 - g2 * e1
+    else:
+        br = a * e1 - (1.0 + root) * g1
+        bi = a * e2 - (1.0 + root) * g2
+    return br * br + bi * bi
+
+
+def jacobian_numerator(root, det, den):
+    """|det A|³ (1 + s_s)², with s_s = √(1 − |χ_s|²) = s |det A| / den exactly (no cancellation,
+    though |χ_s| → 1 quadratically at the critical curve); ``den`` of :func:`transform_components`.
+    """
+    ad = np.abs(det)
+    one_s = 1.0 + root * ad / den
+    return ad * ad * ad * one_s * one_s
+
+
+def delens_log_jacobian(e1, e2, root, g1, g2, one_minus_kappa, den):
+    """ln|det ∂χ_s/∂χ| of the χ de-lensing map at observed shapes (arrays), less a data constant.
+
+    ``root`` = s = √(1 − |χ|²) of the observed shape, ``den`` the de-lensing denominator of
+    :func:`transform_components`. With ε = χ/(1 + s) the map is χ → ε → Möbius → ε_s → χ_s; for
+    |g| < 1, ε_s = (ε − g)/(1 − g*ε), for |g| > 1, ε_s = (1 − g ε*)/(ε* − g*) (anti-holomorphic),
+    and |dε_s/dε|² = (1 − |g|²)²/|1 − g*ε|⁴ or (|g|² − 1)²/|ε − g|⁴. The radial map ε → χ has
+    ln det = D(|ε|²) = ln[4(1 − x)/(1 + x)³] = ln s + 2 ln(1 + s). Multiplied through by
+    a = 1 − κ (det A = a² − |γ|²) and with s_s = s |det A|/den:
+
+        ln|det ∂χ_s/∂χ| = 3 ln|det A| − ln den + 2 ln(1 + s_s) − 4 ln|B| + 2 ln(1 + s)
+
+    with B of :func:`jacobian_b2`. The last term depends on the data only and is left to the
+    caller. The result is −∞ on the critical curve (det A = 0), finite elsewhere for |χ| < 1
+    except at a = γ = 0 (0/0: callers map non-finite ln L to −∞). The compiled kernel multiplies
+    :func:`jacobian_numerator` and den |B|⁴ over galaxies from the same pieces.
+    """
+    det = lensing_determinant(g1, g2, one_minus_kappa)
+    bb = np.where(
+        det > 0.0,
+        jacobian_b2(e1, e2, root, g1, g2, one_minus_kappa, True),
+        jacobian_b2(e1, e2, root, g1, g2, one_minus_kappa, False),
+    )
+    return np.log(jacobian_numerator(root, det, den)) - np.log(den) - 2.0 * np.log(bb)
+
+
+def _transform(e: np.ndarray, gamma: np.ndarray, one_minus_kappa, sign: float) -> np.ndarray:
+    e, gamma = np.asarray(e), np.asarray(gamma)
+    n1, n2, den = transform_components(
+        e.real, e.imag, gamma.real, gamma.imag, one_minus_kappa, sign
+    )
+    return (n1 + 1j * n2) / den
 
 
 def lens_shape(

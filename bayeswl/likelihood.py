@@ -1,46 +1,85 @@
-"""The source-plane χ² likelihood of Lenstool's option 7, batched over parameter points.
+"""The likelihood of observed shapes, batched over parameter points: two forms.
 
-For each point, every observed χ ellipticity is de-lensed with the model's κ and γ (the exact
-inverse transform of :mod:`bayeswl.lensing`), and
+For each point every observed χ ellipticity is de-lensed with the model's κ and γ (the exact
+inverse of :mod:`bayeswl.lensing`), giving χ_s with |χ_s|² = c_s, and per galaxy
 
-    χ² = Σ_i Σ_j e_s,ij² / σ²,   σ² = σ_int² + σ_shape²,
-    ln L = −χ²/2 − N_c ln(2πσ²)/2,   N_c = 2 N (two components per galaxy).
+* ``option7`` (Lenstool's, the paper's): the source-plane density of the de-lensed shape,
+  ln L_i = −c_s/(2σ²) − ln(2πσ²) (two components). Not the probability of the *observed* shape:
+  it omits the Jacobian of the de-lensing map, and its posteriors are too wide (CONVENTIONS).
+* ``exact`` (the default): p(χ_obs) = p_s(χ_s) |det ∂χ_s/∂χ_obs|, with p_s the 2-D Gaussian of σ
+  per component truncated to |χ_s| < 1 (normalisation 1 − exp(−1/(2σ²))) and the Jacobian of
+  :func:`bayeswl.lensing.delens_log_jacobian`, valid for |g| < 1 and |g| > 1. On the critical
+  curve (|g| = 1) p = 0 and ln L = −∞; near it ln L is finite and small (no spikes, no NaN).
 
-The normalisation is kept so that evidences of different models compare. A point that violates a
-statement of the model gets ln L = −∞ (the truncation, see :mod:`bayeswl.priors`). The result is
-always finite or −∞: profiles clip radii at ``R_MIN_ARCSEC``, massless halos lens nothing, the
-de-lensing never divides by 1 − κ, and any residual non-finite value (a shape exactly on the
-caustic of the transform) is mapped to −∞ rather than passed to the sampler as NaN.
+Both keep every normalising constant, so ln Z is the evidence of the data and compares across
+models. A point that violates a statement gets ln L = −∞ (the truncation, see
+:mod:`bayeswl.priors`); any non-finite value is −∞, never NaN or +∞.
+
+Two paths compute the same numbers: :class:`ShearLikelihood` with the profiles' numpy
+``kappa_gamma`` (the reference), and :class:`CompiledLikelihood`, which lets every profile of the
+model add its κ and γ through its own compiled kernel (``HaloProfile.kernel``) and reduces the
+shapes in one compiled loop. The compiled path is used whenever every profile has a kernel.
 """
 
 from __future__ import annotations
 
-import operator
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import MACCIO08
-from .lensing import delens_shape, total_kappa_gamma
+from ._numba import HAVE_NUMBA, njit
+from .errors import BayeswlInputError
+from .lensing import (
+    delens_log_jacobian,
+    jacobian_b2,
+    jacobian_numerator,
+    lensing_determinant,
+    total_kappa_gamma,
+    transform_components,
+)
 from .model import ModelSpace
-from .priors import Fixed
-from .profiles import R_MIN_ARCSEC
-from .profiles import _nfw_kernel as kernel
 
-#: Use the fused numba kernel for all-NFW/PE-NFW models (tests switch it off for the reference).
-USE_FUSED = kernel.HAVE_NUMBA
-_FUSED_PROFILES = {"nfw": kernel.NFW_CODE, "pe_nfw": kernel.PE_NFW_CODE}
-_KERNEL_PARAMS = ("x", "y", "m200", "c200", "ellipticity", "angle")
+#: the likelihood forms a model may ask for (``likelihood.form``)
+FORMS = ("exact", "option7")
 
-_OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+#: Use the compiled kernels when every profile has one (tests switch it off for the reference).
+USE_COMPILED = HAVE_NUMBA
 
-#: Parameter points evaluated at once in :meth:`ShearLikelihood.batch` (memory ∝ chunk × N).
-CHUNK = 64
+#: Parameter points evaluated at once (memory ∝ chunk × N galaxies × 3 arrays).
+CHUNK = 32
+
+_delens_c = njit(transform_components)
+_det_c = njit(lensing_determinant)
+_b2_c = njit(jacobian_b2)
+_numerator_c = njit(jacobian_numerator)
+#: the compiled loop multiplies the Jacobian's numerators and denominators over galaxies and
+#: takes logarithms only when a running product leaves [1/BIG, BIG]: two logs per many
+#: galaxies instead of one per galaxy; a product can underflow only within ~1e-50 of a
+#: critical curve, where ln L is −∞ to any sampler
+BIG = 1e100
+
+
+def log_normalisation(sigma: np.ndarray, e: np.ndarray, form: str) -> float:
+    """Σ over galaxies of the constant terms of ln L (σ per component, scalar or (N,)).
+
+    option7: −ln(2πσ²) per galaxy. exact: also −ln(1 − e^{−1/(2σ²)}) (the truncation of p_s at
+    |χ_s| = 1) and the data term 2 ln(1 + s) of the Jacobian, s = √(1 − |χ_obs|²).
+    """
+    s2 = np.broadcast_to(np.asarray(sigma, dtype=float) ** 2, e.shape)
+    out = -float(np.sum(np.log(2.0 * np.pi * s2)))
+    if form == "exact":
+        out -= float(np.sum(np.log(-np.expm1(-0.5 / s2))))
+        out += float(np.sum(2.0 * np.log1p(np.sqrt(1.0 - np.abs(e) ** 2))))
+    return out
 
 
 @dataclass
 class ShearLikelihood:
-    """ln L(θ) for a catalogue; ``__call__`` takes one point (D,), :meth:`batch` takes (K, D)."""
+    """ln L(θ) for a catalogue; ``__call__`` takes one point (D,), :meth:`batch` takes (K, D).
+
+    ``form`` is ``"exact"`` or ``"option7"`` (default: the model's ``likelihood.form``).
+    """
 
     space: ModelSpace
     x: np.ndarray
@@ -48,138 +87,143 @@ class ShearLikelihood:
     e: np.ndarray  # complex observed χ ellipticities
     beta: np.ndarray | float
     sigma: np.ndarray | float  # per component, scalar or per galaxy (N,)
+    form: str | None = None
+    log_norm: float = field(init=False)
+
+    def __post_init__(self):
+        if self.form is None:
+            self.form = self.space.config.likelihood.form
+        if self.form not in FORMS:
+            raise BayeswlInputError(
+                f"unknown likelihood form; known: {', '.join(FORMS)}",
+                source=self.space.config.source,
+                key="likelihood.form",
+                value=self.form,
+            )
+        self.e = np.asarray(self.e, dtype=complex)
+        self._e1 = np.ascontiguousarray(self.e.real)
+        self._e2 = np.ascontiguousarray(self.e.imag)
+        self._root = np.sqrt(np.maximum(1.0 - np.abs(self.e) ** 2, 0.0))
+        self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
+        sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
+        self._inv_s2 = 1.0 / sig**2
+        self.log_norm = log_normalisation(self.sigma, self.e, self.form)
 
     @property
     def n_components(self) -> int:
         return 2 * self.e.size
 
-    @property
-    def log_norm(self) -> float:
-        s2 = np.broadcast_to(np.asarray(self.sigma, dtype=float) ** 2, self.e.shape)
-        return -float(np.sum(np.log(2.0 * np.pi * s2)))  # two components per galaxy
+    def shape_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """Σ_i of the point-dependent terms of ln L, (K,), for total κ and γ (K, N) (β in)."""
+        om = 1.0 - kappa
+        g1, g2 = gamma.real, gamma.imag
+        n1, n2, den = transform_components(self._e1, self._e2, g1, g2, om, -1.0)
+        s1, s2 = n1 / den, n2 / den
+        chi_s2 = s1 * s1 + s2 * s2
+        out = -0.5 * np.sum(chi_s2 * self._inv_s2, axis=1)
+        if self.form == "exact":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lj = delens_log_jacobian(self._e1, self._e2, self._root, g1, g2, om, den)
+            out += np.sum(lj, axis=1)
+        return out
 
-    def chi2(self, theta: np.ndarray) -> np.ndarray:
-        """χ² of the de-lensed shapes, shape (K,), for points (K, D)."""
-        theta = np.atleast_2d(theta)
+    def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         kappa, gamma = total_kappa_gamma(
-            self.space.halos(theta), self.x, self.y, self.beta, self.space.geometry
+            self.space.halos(t, values=vals), self.x, self.y, self.beta, self.space.geometry
         )
-        e_s = delens_shape(self.e[None, :], gamma, 1.0 - kappa)
-        return np.sum((e_s.real**2 + e_s.imag**2) / np.asarray(self.sigma) ** 2, axis=1)
+        return self.shape_terms(kappa, gamma) + self.log_norm
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :data:`CHUNK`."""
-        theta = np.atleast_2d(theta)
+        theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=np.float64)
         out = np.empty(theta.shape[0])
         for i in range(0, theta.shape[0], CHUNK):
             t = theta[i : i + CHUNK]
-            logl = -0.5 * self.chi2(t) + self.log_norm
+            vals = self.space.values(t)
+            with np.errstate(all="ignore"):
+                logl = self._chunk(t, vals)
             logl = np.where(np.isfinite(logl), logl, -np.inf)
-            out[i : i + CHUNK] = np.where(self.space.allowed(t), logl, -np.inf)
+            out[i : i + CHUNK] = np.where(self.space.allowed(t, values=vals), logl, -np.inf)
         return out
 
     def __call__(self, theta: np.ndarray) -> float:
         return float(self.batch(np.asarray(theta)[None, :])[0])
 
 
-@dataclass
-class FusedNFWLikelihood(ShearLikelihood):
-    """The same ln L for models of NFW and pseudo-elliptical NFW halos, in one compiled loop.
+def _make_shape_kernel(exact: bool):
+    """The compiled reduction over galaxies of :meth:`ShearLikelihood.shape_terms`.
 
-    Points are evaluated by :func:`bayeswl.profiles._nfw_kernel.nfw_family_loglike`; the radial
-    functions come from interpolation tables (relative error < 1e-9) unless ``exact``.
+    ``exact`` is a closure constant, so numba compiles the branch away (a run-time flag in the
+    inner loop stops inlining and costs a factor 2.5). The closure holds only that bool: a
+    captured numba function would enter numba's cache key with a per-process id, so the cache
+    would never hit and every process would recompile; the formulas are module globals.
     """
 
-    spec: np.ndarray = None
-    fixed: np.ndarray = None
-    consts: np.ndarray = None
-    statement_cols: tuple = ()
-    exact: bool = False
+    def shape_loglike(kappa, g1, g2, e1, e2, root, beta, inv_s2, log_norm, out):
+        for k in range(kappa.shape[0]):
+            tot = 0.0
+            num = 1.0
+            den4 = 1.0
+            for i in range(e1.size):
+                b = beta[i]
+                om = 1.0 - b * kappa[k, i]
+                gg1 = b * g1[k, i]
+                gg2 = b * g2[k, i]
+                n1, n2, den = _delens_c(e1[i], e2[i], gg1, gg2, om, -1.0)
+                c = (n1 * n1 + n2 * n2) / (den * den)
+                tot -= 0.5 * inv_s2[i] * c
+                if exact:
+                    det = _det_c(gg1, gg2, om)
+                    bb = _b2_c(e1[i], e2[i], root[i], gg1, gg2, om, det > 0.0)
+                    num *= _numerator_c(root[i], det, den)
+                    den4 *= den * bb * bb
+                    if not (1.0 / BIG < num < BIG and 1.0 / BIG < den4 < BIG):
+                        tot += math.log(num) - math.log(den4) if num > 0.0 else -math.inf
+                        num = 1.0
+                        den4 = 1.0
+            if exact:
+                tot += math.log(num) - math.log(den4)
+            val = tot + log_norm
+            out[k] = val if math.isfinite(val) else -math.inf
 
-    def batch(self, theta: np.ndarray) -> np.ndarray:
-        theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=np.float64)
-        out = np.empty(theta.shape[0])
-        fn = kernel.nfw_family_loglike_exact if self.exact else kernel.nfw_family_loglike
-        fn(
-            theta,
-            self.fixed,
-            self.spec,
-            self.consts,
-            self.x,
-            self.y,
-            self._e1,
-            self._e2,
-            self._beta,
-            self._inv_s2,
-            kernel.tables(),
-            out,
-        )
-        for left, op, right in self.statement_cols:
-            out[~_OPS[op](theta[:, left], theta[:, right])] = -np.inf
-        return out
+    return shape_loglike
+
+
+shape_loglike_option7 = njit(_make_shape_kernel(False), fast=True)
+shape_loglike_exact = njit(_make_shape_kernel(True), fast=True)
+
+
+@dataclass
+class CompiledLikelihood(ShearLikelihood):
+    """The same ln L, with each profile's compiled kernel and a compiled shape reduction."""
 
     def __post_init__(self):
-        self._e1 = np.ascontiguousarray(self.e.real)
-        self._e2 = np.ascontiguousarray(self.e.imag)
-        self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
-        sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
-        self._inv_s2 = 1.0 / sig**2
+        super().__post_init__()
+        self._aux = [p.kernel_aux() for p in self.space.profiles]
+        self._kernels = [type(p).kernel for p in self.space.profiles]
+        self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
+
+    def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
+        n = self.x.size
+        kappa = np.zeros((t.shape[0], n))
+        g1 = np.zeros((t.shape[0], n))
+        g2 = np.zeros((t.shape[0], n))
+        geo = self.space.geometry
+        for halo, kern, aux in zip(
+            self.space.halos(t, values=vals), self._kernels, self._aux, strict=True
+        ):
+            kern(halo.profile.kernel_inputs(halo.params, geo), self.x, self.y, aux, kappa, g1, g2)
+        out = np.empty(t.shape[0])
+        self._reduce(
+            kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2,
+            self.log_norm, out,
+        )  # fmt: skip
+        return out
 
 
-def _fused(base: ShearLikelihood, *, exact: bool = False) -> FusedNFWLikelihood | None:
-    """The fused form of ``base``, or None when the model has other profiles or statements on
-    parameters that are not sampled."""
-    space = base.space
-    cfg = space.config
-    if not all(h.profile in _FUSED_PROFILES for h in cfg.halos):
-        return None
-    fixed: list[float] = []
-    spec = []
-    for h in cfg.halos:
-        row = [_FUSED_PROFILES[h.profile]]
-        for p in _KERNEL_PARAMS:
-            name = f"{h.name}.{p}"
-            prior = space.prior_of(name)
-            if name in space.names:
-                row.append(space.names.index(name))
-            elif p == "c200" and h.concentration_rule == MACCIO08:
-                row.append(kernel.DERIVED_MACCIO)
-            elif isinstance(prior, Fixed):
-                fixed.append(prior.value)
-                row.append(-(2 + len(fixed) - 1))
-            else:  # ellipticity and angle of a spherical NFW
-                fixed.append(0.0)
-                row.append(-(2 + len(fixed) - 1))
-        spec.append(row)
-    cols = []
-    for st in cfg.statements:
-        if st.left not in space.names or st.right not in space.names:
-            return None
-        cols.append((space.names.index(st.left), st.op, space.names.index(st.right)))
-    geo = space.geometry
-    consts = np.array(
-        [
-            geo.rho_crit,
-            geo.sigma_crit_inf,
-            geo.mpc_to_arcsec,
-            geo.h,
-            base.log_norm,
-            R_MIN_ARCSEC**2,
-        ]
-    )
-    return FusedNFWLikelihood(
-        space,
-        base.x,
-        base.y,
-        base.e,
-        base.beta,
-        base.sigma,
-        spec=np.array(spec, dtype=np.int64),
-        fixed=np.array(fixed + [0.0]),
-        consts=consts,
-        statement_cols=tuple(cols),
-        exact=exact,
-    )
+def compiled_available(space: ModelSpace) -> bool:
+    """Whether every profile of the model has a compiled kernel (and numba is there)."""
+    return USE_COMPILED and all(type(p).kernel is not None for p in space.profiles)
 
 
 @dataclass
@@ -201,13 +245,20 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
     use = np.ones(len(table), dtype=bool)
     if spec.exclude_members and "member" in table.colnames:
         use &= ~np.asarray(table["member"], dtype=bool)
-    x = np.asarray(table["x"], dtype=float)[use]
-    y = np.asarray(table["y"], dtype=float)[use]
+    x = np.ascontiguousarray(np.asarray(table["x"], dtype=float)[use])
+    y = np.ascontiguousarray(np.asarray(table["y"], dtype=float)[use])
     e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]
+    if spec.form == "exact" and np.any(np.abs(e) >= 1.0):
+        i = int(np.flatnonzero(np.abs(e) >= 1.0)[0])
+        raise BayeswlInputError(
+            f"{int(np.sum(np.abs(e) >= 1.0))} shapes with |e| >= 1 (first: row {i}); the exact "
+            "likelihood needs |e| < 1",
+            source=source,
+            key="e1, e2",
+            value=f"{e[i].real:.4g}, {e[i].imag:.4g}",
+        )
     if spec.z_source == "per_galaxy":
         if "z" not in table.colnames:
-            from .errors import BayeswlInputError
-
             raise BayeswlInputError(
                 "per-galaxy redshifts asked for but the catalogue has no z",
                 source=source,
@@ -222,6 +273,5 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
         sigma = np.asarray(table["sigma_total"], dtype=float)[use]
     elif spec.use_shape_errors and "sigma_e" in table.colnames:
         sigma = np.hypot(spec.sigma_int, np.asarray(table["sigma_e"], dtype=float)[use])
-    base = ShearLikelihood(space, x, y, e, beta, sigma)
-    fused = _fused(base) if USE_FUSED else None
-    return fused or base
+    cls = CompiledLikelihood if compiled_available(space) else ShearLikelihood
+    return cls(space, x, y, e, beta, sigma)

@@ -112,20 +112,25 @@ class ModelSpace:
                 out[f"{h.name}.c200"] = self.geometry.concentration(out[f"{h.name}.m200"])
         return out
 
-    def halos(self, v: np.ndarray) -> list[Halo]:
-        vals = self.values(v)
-        halos = []
-        for h in self.config.halos:
-            prof = get_profile(h.profile)
-            halos.append(Halo(prof, {p: vals[f"{h.name}.{p}"] for p in prof.params}))
-        return halos
+    def halos(self, v: np.ndarray, *, values: dict[str, np.ndarray] | None = None) -> list[Halo]:
+        """The model's halos at points ``v`` (or at already computed :meth:`values`)."""
+        vals = self.values(v) if values is None else values
+        return [
+            Halo(prof, {p: vals[f"{h.name}.{p}"] for p in prof.params})
+            for h, prof in zip(self.config.halos, self.profiles, strict=True)
+        ]
 
-    def allowed(self, v: np.ndarray) -> np.ndarray:
+    @cached_property
+    def profiles(self) -> list:
+        """One profile instance per halo of the model, in order."""
+        return [get_profile(h.profile) for h in self.config.halos]
+
+    def allowed(self, v: np.ndarray, *, values: dict[str, np.ndarray] | None = None) -> np.ndarray:
         """Boolean (K,): every statement holds."""
         v = np.atleast_2d(v)
         ok = np.ones(v.shape[0], dtype=bool)
         if self.config.statements:
-            vals = self.values(v)
+            vals = self.values(v) if values is None else values
             for st in self.config.statements:
                 ok &= st.holds(vals)
         return ok

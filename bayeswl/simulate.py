@@ -4,8 +4,9 @@ Realisation ``k`` of a field with seed ``s`` draws from ``SeedSequence(s, spawn_
 with one child stream per ingredient (positions, redshifts, shapes, bias, noise, members), so
 realisation k alone equals realisation k of a batch, and switching one contaminant on leaves
 the others' draws unchanged. Decisions beyond CONVENTIONS (``docs/simulation.md``): a galaxy
-whose *observed* shape reaches |e| >= 1 (possible only through bias and pixel noise) has its
-pixel noise redrawn; cluster members follow the projected *spherical* NFW of the first halo
+whose *observed* shape reaches |e| >= 1 (possible only through bias and pixel noise) is left out
+of the catalogue, as a shape measurement would leave it out, and counted in the metadata
+(``n_unmeasurable``); cluster members follow the projected *spherical* NFW of the first halo
 (its M200 and c200).
 """
 
@@ -133,14 +134,12 @@ class Simulator:
         e_img = lens_shape(e_int, gamma, 1.0 - kappa)
         bias = draw_spin2(rng["bias"], 1, con.shape_bias)[0]
         e_obs = e_img + bias + draw_spin2(rng["noise"], x.size, con.pixel_noise)
-        bad = np.abs(e_obs) >= 1
-        for _ in range(100):
-            if not bad.any():
-                break
-            e_obs[bad] = e_img[bad] + bias + draw_spin2(rng["noise"], bad.sum(), con.pixel_noise)
-            bad = np.abs(e_obs) >= 1
-        else:
-            raise RuntimeError("shape bias pushes image shapes past |e| = 1; lower shape_bias")
+        # a galaxy pushed to |e| >= 1 by bias and noise has no measurable shape: a real shape
+        # catalogue does not contain it, so it is left out (and counted), deterministically
+        keep = np.abs(e_obs) < 1
+        n_dropped = int(np.sum(~keep))
+        x, y, z, member = x[keep], y[keep], z[keep], member[keep]
+        kappa, gamma, e_int, e_obs = kappa[keep], gamma[keep], e_int[keep], e_obs[keep]
 
         g = gamma / (1.0 - kappa)
         table = Table(
@@ -168,6 +167,7 @@ class Simulator:
                 "z_lens": f.z_lens,
                 "n_background": n_bg,
                 "n_members": n_mem,
+                "n_unmeasurable": n_dropped,
                 "shape_bias": [float(bias.real), float(bias.imag)],
                 "truth": truth,
                 "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),

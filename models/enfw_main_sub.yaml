@@ -22,6 +22,7 @@ halos:
 statements:
   - main.m200 > sub1.m200
 likelihood:
+  form: exact           # probability of the observed shapes (calibrated); option7 = Lenstool/paper
   sigma_int: 0.3        # intrinsic ellipticity dispersion per component
   sigma_shape: 0.0      # shape-measurement error per component, added in quadrature
   z_source: 1.0         # all sources assumed at z = 1 (or: per_galaxy)

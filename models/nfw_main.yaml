@@ -11,6 +11,7 @@ halos:
     m200: uniform(0.5e14, 49e14)
     c200: uniform(1, 10)
 likelihood:
+  form: exact           # probability of the observed shapes (calibrated); option7 = Lenstool/paper
   sigma_int: 0.3        # intrinsic ellipticity dispersion per component
   sigma_shape: 0.0      # shape-measurement error per component, added in quadrature
   z_source: 1.0         # all sources assumed at z = 1 (or: per_galaxy)

@@ -20,6 +20,7 @@ halos:
 statements:
   - main.m200 > sub1.m200
 likelihood:
+  form: exact           # probability of the observed shapes (calibrated); option7 = Lenstool/paper
   sigma_int: 0.01       # the paper's small variance for noise-free catalogues
   sigma_shape: 0.0      # shape-measurement error per component, added in quadrature
   z_source: 1.0         # all sources assumed at z = 1 (or: per_galaxy)

@@ -78,8 +78,14 @@ def test_radial_tangential_conventions():
 
 
 def test_coverage_binomial():
-    c = coverage([True] * 68 + [False] * 32)
-    assert c["fraction"] == 0.68 and c["error"] == pytest.approx(math.sqrt(0.68 * 0.32 / 100))
+    """The 1σ Wilson score interval: centre (k + z²/2)/(n + z²), half-width
+    z √(k(n − k)/n + z²/4)/(n + z²) with z = 1; non-zero at 0/n and n/n."""
+    for k, n in ((68, 100), (0, 40), (40, 40)):
+        c = coverage([True] * k + [False] * (n - k))
+        half = math.sqrt(k * (n - k) / n + 0.25) / (n + 1)
+        assert c["fraction"] == k / n and c["n"] == n
+        assert c["error"] == pytest.approx(half, rel=1e-5)
+        assert (c["lower"] + c["upper"]) / 2 == pytest.approx((k + 0.5) / (n + 1), rel=1e-5)
 
 
 TINY = f"""

@@ -108,7 +108,10 @@ def test_per_galaxy_sigma_enters_the_likelihood(simulated):
     from bayeswl.likelihood import build_likelihood
     from bayeswl.model import ModelSpace
 
-    space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    model = load_model(REPO / "models/nfw_main_sub.yaml")
+    # option 7: χ² and normalisation separate simply (the exact form adds σ-free Jacobians)
+    like_spec = model.likelihood.model_copy(update={"form": "option7"})
+    space = ModelSpace(model.model_copy(update={"likelihood": like_spec}))
     t = simulated.copy()
     t["sigma_e"] = np.full(len(t), 0.1)
     like = build_likelihood(space, t)

@@ -16,7 +16,7 @@ import yaml
 from ..estimators import ESTIMATORS
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
-from .calibration import coverage
+from .calibration import coverage, pit, sbc_summary
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
 from .offsets import posterior_offsets
@@ -50,6 +50,14 @@ def collect(store) -> list[dict]:
                     "profile"
                 ),
                 "n_model_halos": len(model_cfg.get("halos") or {}),
+                "pit": dict(
+                    zip(
+                        res.param_names,
+                        map(float, pit(res.samples["params"], res.weights(), res.truth)),
+                        strict=True,
+                    )
+                ),  # fmt: skip
+                "calibration_run": bool(res.provenance.get("calibration_run", False)),
                 "ncall": int(res.attrs["ncall"]),
                 "runtime_s": float(res.attrs["runtime_s"]),
             }
@@ -161,9 +169,23 @@ def analyse(rows: list[dict], store_root: Path) -> dict:
         }
         for h in halos
     }
+    out["sbc"] = _sbc(prow)
     out["profile_comparison"] = _profile_comparison(rows, prim, xvar)
     out["forecast"] = _forecast(prow, halos, xvar)
     return out
+
+
+def _sbc(rows) -> dict:
+    """PIT rank histograms and coverage per sampled parameter of the primary model.
+
+    ``prior_draws`` says whether every truth was drawn from the fitted prior (a calibration run:
+    SBC proper) or fixed by the study (coverage then over-states for prior-dominated parameters).
+    """
+    names = list(rows[0]["pit"]) if rows else []
+    return {
+        "prior_draws": bool(rows) and all(r["calibration_run"] for r in rows),
+        "parameters": {n: sbc_summary([r["pit"].get(n, math.nan) for r in rows]) for n in names},
+    }
 
 
 def _bias_scatter(rows, halo, estimator, direction) -> dict:

@@ -5,6 +5,12 @@ masses (every other halo's m200 = ``mass_ratio`` × main, unless a configuration
 ``mass_ratio`` or fixes a halo's ``m200``), the number of realisations, the models, overrides of
 the models, and a seed. With ``recentre_priors: true`` each model halo's position prior is centred
 on the true position of the field halo of the same name (as an X-ray position would be).
+
+A *calibration* run (simulation-based calibration) has ``calibration: {truths: prior}`` instead
+of ``masses``: every realisation draws its own truth from the prior of the first model (or, with
+``truths: {halo.param: prior, ...}``, those parameters from a declared population and the rest
+from the model's prior; statements always hold), sets the field's halos to it, simulates and fits.
+Priors are never re-centred there (a prior that moves with the truth is not a prior).
 """
 
 from __future__ import annotations
@@ -13,12 +19,14 @@ import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..config import field_from_dict, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
 from ..model import ModelSpace
-from ..priors import Circle, Gaussian, parse_prior
+from ..priors import Circle, Fixed, Gaussian, parse_prior
+from ..profiles import get_profile
 
 _RUN_KEYS = {
     "name",
@@ -34,6 +42,7 @@ _RUN_KEYS = {
     "model_overrides",
     "recentre_priors",
     "sampler",
+    "calibration",
 }
 
 
@@ -69,6 +78,44 @@ class RunSpec:
     source: str
     text: str
     base_dir: Path = field(default_factory=Path)
+    #: calibration runs: {param: Prior} of a declared population ({} = the model's prior), or None
+    calibration: dict | None = None
+
+    @property
+    def calibration_model(self) -> str:
+        return next(iter(self.models))
+
+    def calibration_truth(self, seed: int) -> dict[str, float]:
+        """Every parameter ``halo.param`` (free, fixed, derived) of one draw from the prior of
+        :attr:`calibration_model` (population priors where declared), statements holding."""
+        space = ModelSpace(model_from_dict(self.models[self.calibration_model], source=self.source))
+        rng = np.random.default_rng(seed)
+        cols = {n: space.names.index(n) for n in self.calibration}
+        for _ in range(10_000):
+            v = space.transform(rng.uniform(size=(1, space.ndim)))
+            for n, prior in self.calibration.items():
+                v[0, cols[n]] = prior.transform(rng.uniform(size=(1, 1)))[0, 0]
+            if space.allowed(v)[0]:
+                return {k: float(a[0]) for k, a in space.values(v).items()}
+        raise BayeswlInputError(
+            "no prior draw satisfies the statements", source=self.source, key="calibration"
+        )
+
+    def calibration_field_dict(self, config: str, truth: dict[str, float]) -> dict:
+        """The field mapping of one configuration whose halos are those of the model at
+        ``truth`` (a :meth:`calibration_truth`)."""
+        over = copy.deepcopy(self.configs[config])
+        over.pop("mass_ratio", None)
+        d = deep_merge(self.field, over)
+        model = model_from_dict(self.models[self.calibration_model], source=self.source)
+        d["halos"] = {
+            h.name: {
+                "profile": h.profile,
+                **{p: truth[f"{h.name}.{p}"] for p in get_profile(h.profile).params},
+            }
+            for h in model.halos
+        }
+        return d
 
     def shrink(
         self,
@@ -153,7 +200,8 @@ def load_run(path: str | Path) -> RunSpec:
     for k in data:
         if k not in _RUN_KEYS:
             raise BayeswlInputError("unknown key", source=src, key=k)
-    for k in ("field", "models", "masses"):
+    calibration_raw = data.get("calibration")
+    for k in ("field", "models") if calibration_raw is not None else ("field", "models", "masses"):
         if k not in data:
             raise BayeswlInputError("missing key", source=src, key=k)
     base = path.parent
@@ -164,7 +212,7 @@ def load_run(path: str | Path) -> RunSpec:
         raise BayeswlInputError(
             "expected a mapping of name → overrides", source=src, key="configs", value=configs
         )
-    masses = data["masses"]
+    masses = data.get("masses", [0.0]) if calibration_raw is not None else data["masses"]
     if not isinstance(masses, list) or not masses:
         raise BayeswlInputError("expected a non-empty list", source=src, key="masses", value=masses)
     try:
@@ -194,6 +242,22 @@ def load_run(path: str | Path) -> RunSpec:
         raise BayeswlInputError(
             "must be a positive integer", source=src, key="realisations", value=nreal
         )
+    calibration = None
+    if calibration_raw is not None:
+        if "masses" in data:
+            raise BayeswlInputError(
+                "a calibration run draws its masses from the prior: remove masses",
+                source=src,
+                key="masses",
+            )
+        if data.get("recentre_priors"):
+            raise BayeswlInputError(
+                "a calibration run cannot re-centre priors on the truth it drew",
+                source=src,
+                key="recentre_priors",
+                value=data["recentre_priors"],
+            )
+        calibration = _parse_calibration(calibration_raw, models, src)
     run = RunSpec(
         name=str(data.get("name", path.stem)),
         seed=seed,
@@ -203,11 +267,19 @@ def load_run(path: str | Path) -> RunSpec:
         mass_ratio=float(data.get("mass_ratio", 0.1)),
         realisations=nreal,
         models=models,
-        recentre_priors=bool(data.get("recentre_priors", True)),
+        recentre_priors=calibration is None and bool(data.get("recentre_priors", True)),
         source=src,
         text=path.read_text(),
         base_dir=base,
+        calibration=calibration,
     )
+    if calibration is not None:
+        for c in configs:  # a draw of each configuration must give a valid field
+            try:
+                field_from_dict(run.calibration_field_dict(c, run.calibration_truth(0)), source=src)
+            except BayeswlInputError as exc:
+                raise BayeswlInputError(f"configuration {c!r}: {exc}", source=src) from None
+        return run
     for c in configs:  # every configuration must give a valid field whose truth the priors admit
         for mass in (masses[0], masses[-1]):
             fcfg = run.field_config(c, mass)
@@ -220,3 +292,42 @@ def load_run(path: str | Path) -> RunSpec:
                         f"configuration {c!r} at m200={mass:.3g}: {exc}", source=src
                     ) from None
     return run
+
+
+def _parse_calibration(raw, models: dict[str, dict], src: str) -> dict:
+    """``{truths: prior}`` → {}; ``{truths: {halo.param: prior}}`` → {name: Prior}."""
+    if not isinstance(raw, dict) or set(raw) - {"truths"}:
+        raise BayeswlInputError(
+            "expected {truths: prior} or {truths: {halo.param: prior, ...}}",
+            source=src,
+            key="calibration",
+            value=raw,
+        )
+    truths = raw.get("truths", "prior")
+    if truths == "prior":
+        return {}
+    if not isinstance(truths, dict) or not truths:
+        raise BayeswlInputError(
+            "expected 'prior' or a mapping halo.param: prior",
+            source=src,
+            key="calibration.truths",
+            value=truths,
+        )
+    first = next(iter(models))
+    names = ModelSpace(model_from_dict(models[first], source=src)).names
+    out = {}
+    for name, text in truths.items():
+        key = f"calibration.truths.{name}"
+        if name not in names:
+            raise BayeswlInputError(
+                f"not a sampled parameter of model {first!r}; known: {', '.join(names)}",
+                source=src,
+                key=key,
+            )
+        prior = parse_prior(text, key=key, source=src)
+        if isinstance(prior, (Circle, Fixed)):
+            raise BayeswlInputError(
+                "a population takes one-dimensional priors", source=src, key=key, value=text
+            )
+        out[name] = prior
+    return out

@@ -7,7 +7,9 @@ order of execution:
 * the field seed of (configuration, mass) = SeedSequence([run seed, crc32(config),
   crc32(mass)]); the catalogue is realisation k of that field (shared by every model fitted to it,
   so profile comparisons see the same catalogue);
-* the sampler seed = SeedSequence([run seed, crc32(config), crc32(mass), k, crc32(model)]).
+* the sampler seed = SeedSequence([run seed, crc32(config), crc32(mass), k, crc32(model)]);
+* in a calibration run, realisation k's truth is drawn from the prior with the seed
+  SeedSequence([run seed, crc32(config), k, crc32("calibration truth")]).
 """
 
 from __future__ import annotations
@@ -72,6 +74,12 @@ def sampler_seed(run_seed: int, config: str, mass: float, k: int, model: str) ->
     return int(ss.generate_state(1, dtype=np.uint32)[0])
 
 
+def calibration_seed(run_seed: int, config: str, k: int) -> int:
+    """The seed of realisation k's prior draw in a calibration run."""
+    ss = np.random.SeedSequence([run_seed, _crc(config), k, _crc("calibration truth")])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
 def make_tasks(run: RunSpec) -> list[Task]:
     return [
         Task(c, m, k, mod, field_seed(run.seed, c, m), sampler_seed(run.seed, c, m, k, mod))
@@ -86,7 +94,11 @@ def task_payload(
     run: RunSpec, task: Task, *, keep_catalogue: bool = False, nlive: int | None = None
 ) -> dict:
     """Everything a worker needs, as plain data (no file access on the worker)."""
-    field_d = run.field_dict(task.config, task.mass)
+    if run.calibration is not None:
+        truth = run.calibration_truth(calibration_seed(run.seed, task.config, task.realisation))
+        field_d = run.calibration_field_dict(task.config, truth)
+    else:
+        field_d = run.field_dict(task.config, task.mass)
     field_d["seed"] = task.field_seed
     return {
         "task": asdict(task),
@@ -115,6 +127,7 @@ def execute(payload: dict) -> dict:
             "main_mass": float(t["mass"]),
             "model": t["model"],
             "run_name": run.name,
+            "calibration_run": run.calibration is not None,
         }
         return fit_outcome(payload, table, model, t["sampler_seed"], extra)
     except Exception as exc:  # a failing task is recorded, it does not stop the batch

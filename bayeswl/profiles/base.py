@@ -12,7 +12,7 @@ position angles in degrees counter-clockwise from +x, masses M200c in M_sun, ell
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import ClassVar
 
 import numpy as np
@@ -25,6 +25,7 @@ from ..errors import BayeswlInputError
 R_MIN_ARCSEC = 1e-4
 
 _REGISTRY: dict[str, type[HaloProfile]] = {}
+_NO_AUX = np.empty(0)
 
 
 class HaloProfile(ABC):
@@ -38,6 +39,16 @@ class HaloProfile(ABC):
     units: ClassVar[dict[str, str]]
     #: Physical bounds (inclusive lower, exclusive upper) each parameter must respect.
     bounds: ClassVar[dict[str, tuple[float, float]]]
+    #: Typical parameter values (a cluster-scale halo off the origin): docs and the contract test
+    #: that every registered profile passes (tests/test_profile_contract.py).
+    example: ClassVar[dict[str, float]]
+    #: The parameter that sets the halo's mass (M200c, M_sun): mass ratios, c(M), reports.
+    mass_param: ClassVar[str] = "m200"
+    #: The compiled kernel, or None (then models with this profile use the numpy likelihood):
+    #: ``kernel(hp, x, y, aux, kappa, g1, g2)`` *adds* κ and γ for β = 1 of K parameter sets at
+    #: N galaxies to the (K, N) arrays ``kappa``, ``g1``, ``g2``. ``hp`` (K, M) are the rows of
+    #: :meth:`kernel_inputs`, ``aux`` the array of :meth:`kernel_aux`. Wrap it in staticmethod.
+    kernel: ClassVar[Callable | None] = None
 
     @abstractmethod
     def kappa_gamma(
@@ -54,6 +65,18 @@ class HaloProfile(ABC):
         ``params``: a mapping with one array of shape (K,) (or a scalar) per name in
         :attr:`params`.
         """
+
+    def kernel_inputs(
+        self, params: Mapping[str, np.ndarray | float], geometry: LensGeometry
+    ) -> np.ndarray:
+        """What :attr:`kernel` reads per parameter set, (K, M) float64: centre first, then
+        whatever the profile derives with numpy (scale radii, normalisations, rotations), so the
+        compiled loop only does the per-galaxy work."""
+        raise NotImplementedError(f"profile {self.name!r} has no compiled kernel")
+
+    def kernel_aux(self) -> np.ndarray:
+        """A read-only array the kernel needs besides ``hp`` (tables); empty by default."""
+        return _NO_AUX
 
     @classmethod
     def check(
@@ -99,6 +122,12 @@ def available_profiles() -> list[str]:
 def batch_params(params: dict[str, np.ndarray | float], names: tuple[str, ...]) -> list[np.ndarray]:
     """Parameter arrays as column vectors of shape (K, 1), broadcastable against (N,)."""
     return [np.asarray(params[n], dtype=float).reshape(-1, 1) for n in names]
+
+
+def kernel_columns(*cols: np.ndarray | float) -> np.ndarray:
+    """(K,) arrays or scalars (broadcast) as the contiguous (K, M) float64 rows of a kernel."""
+    arrs = np.broadcast_arrays(*[np.asarray(c, dtype=float).reshape(-1) for c in cols])
+    return np.ascontiguousarray(np.stack(arrs, axis=1))
 
 
 def offsets(x: np.ndarray, y: np.ndarray, x0: np.ndarray, y0: np.ndarray):

@@ -10,7 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import HaloProfile, batch_params, offsets, register, rotate
+from .._numba import njit
+from .base import (
+    R_MIN_ARCSEC,
+    HaloProfile,
+    batch_params,
+    kernel_columns,
+    offsets,
+    register,
+    rotate,
+)
+
+#: floor of the elliptical radius √(q x′² + y′²/q) [arcsec]
+ELLIPTICAL_R_MIN = 1e-4
 
 
 def axis_ratio(ellipticity: np.ndarray) -> np.ndarray:
@@ -24,9 +36,35 @@ def _isothermal(x, y, beta, geometry, x0, y0, m200, eps, angle):
     xp, yp = rotate(dx, dy, angle)
     q = axis_ratio(eps)
     theta_e = geometry.einstein_radius_inf(m200)
-    denom = np.maximum(np.sqrt(q * xp**2 + yp**2 / q), 1e-4)
+    denom = np.maximum(np.sqrt(q * xp**2 + yp**2 / q), ELLIPTICAL_R_MIN)
     kappa = theta_e / (2.0 * denom) * beta
     return kappa, -kappa * (dx + 1j * dy) ** 2 / r**2
+
+
+@njit(fast=True)
+def isothermal_kernel(hp, x, y, aux, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1) of SIE/SIS halos; ``hp`` rows: x0, y0, θE/2, q, cos, sin."""
+    rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
+    for k in range(hp.shape[0]):
+        x0, y0, half_te, q, ca, sa = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3], hp[k, 4], hp[k, 5]
+        if half_te == 0.0:
+            continue
+        for i in range(x.size):
+            dx = x[i] - x0
+            dy = y[i] - y0
+            xp = dx * ca + dy * sa
+            yp = -dx * sa + dy * ca
+            kk = half_te / max(np.sqrt(q * xp * xp + yp * yp / q), ELLIPTICAL_R_MIN)
+            r2 = max(dx * dx + dy * dy, rmin2)
+            kappa[k, i] += kk
+            g1[k, i] -= kk * (dx * dx - dy * dy) / r2
+            g2[k, i] -= kk * 2.0 * dx * dy / r2
+
+
+def _isothermal_inputs(params, geometry, eps, angle) -> np.ndarray:
+    t = np.deg2rad(np.asarray(angle, dtype=float))
+    half_te = 0.5 * geometry.einstein_radius_inf(np.asarray(params["m200"], dtype=float))
+    return kernel_columns(params["x"], params["y"], half_te, axis_ratio(eps), np.cos(t), np.sin(t))
 
 
 @register
@@ -35,12 +73,24 @@ class SIS(HaloProfile):
 
     name = "sis"
     params = ("x", "y", "m200")
+    example = {"x": 3.0, "y": -2.0, "m200": 8e14}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass"}
     bounds = {"x": (-np.inf, np.inf), "y": (-np.inf, np.inf), "m200": (0.0, np.inf)}
 
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200 = batch_params(params, self.params)
         return _isothermal(x, y, beta, geometry, x0, y0, m200, 0.0, 0.0)
+
+    kernel = staticmethod(isothermal_kernel)
+
+    def kernel_inputs(self, params, geometry):
+        return _isothermal_inputs(params, geometry, 0.0, 0.0)
+
+    def potential(self, x, y, beta, geometry, params):
+        """Lensing potential ψ = θE θ [arcsec²], shape (K, N)."""
+        x0, y0, m200 = batch_params(params, self.params)
+        _, _, r = offsets(x, y, x0, y0)
+        return geometry.einstein_radius_inf(m200) * r * beta
 
 
 @register
@@ -49,6 +99,7 @@ class SIE(HaloProfile):
 
     name = "sie"
     params = ("x", "y", "m200", "ellipticity", "angle")
+    example = {"x": 3.0, "y": -2.0, "m200": 8e14, "ellipticity": 0.2, "angle": 30.0}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "ellipticity": "", "angle": "deg"}
     bounds = {
         "x": (-np.inf, np.inf),
@@ -61,3 +112,8 @@ class SIE(HaloProfile):
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200, eps, angle = batch_params(params, self.params)
         return _isothermal(x, y, beta, geometry, x0, y0, m200, eps, angle)
+
+    kernel = staticmethod(isothermal_kernel)
+
+    def kernel_inputs(self, params, geometry):
+        return _isothermal_inputs(params, geometry, params["ellipticity"], params["angle"])

@@ -15,24 +15,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._numba import njit
 from ..cosmology import LensGeometry
-from ._nfw_kernel import HAVE_NUMBA, nfw_f_h_compiled
-from .base import HaloProfile, batch_params, offsets, register, tangential_to_complex
+from . import _nfw_radial as radial
+from ._nfw_radial import F_SERIES, SERIES_BAND, SMALL_X, f_SERIES, h_small_series, horner
+from .base import (
+    R_MIN_ARCSEC,
+    HaloProfile,
+    batch_params,
+    kernel_columns,
+    offsets,
+    register,
+    tangential_to_complex,
+)
 
 #: Use the numba kernel for f and h; tests switch it off to check the numpy path.
-USE_COMPILED = HAVE_NUMBA
-_SERIES_BAND = 1e-2
-#: below this X, h(X) uses its small-X series
-SMALL_X = 1e-2
-_F_SERIES = (1.0, -2.0 / 3.0, 7.0 / 15.0, -12.0 / 35.0, 83.0 / 315.0, -146.0 / 693.0)
-_f_SERIES = (1.0 / 3.0, -2.0 / 5.0, 13.0 / 35.0, -20.0 / 63.0, 61.0 / 231.0)
-
-
-def _poly(t: np.ndarray, coeffs: tuple[float, ...]) -> np.ndarray:
-    out = np.zeros_like(t)
-    for a in reversed(coeffs):
-        out = out * t + a
-    return out
+USE_COMPILED = radial.HAVE_NUMBA
 
 
 def nfw_F(x: np.ndarray) -> np.ndarray:
@@ -43,43 +41,35 @@ def nfw_F(x: np.ndarray) -> np.ndarray:
         outer = np.arccos(1.0 / np.maximum(x, 1.0)) / np.sqrt(np.maximum(x, 1.0) ** 2 - 1.0)
         out = np.where(x < 1.0, inner, outer)
     t = x - 1.0
-    return np.where(np.abs(t) < _SERIES_BAND, _poly(t, _F_SERIES), out)
+    return np.where(np.abs(t) < SERIES_BAND, horner(t, F_SERIES), out)
 
 
 def nfw_f(x: np.ndarray) -> np.ndarray:
     """f(X) = Σ(X) / (2 κ_s Σ_crit): the dimensionless NFW surface density."""
     x = np.asarray(x, dtype=float)
     t = x - 1.0
-    near = np.abs(t) < _SERIES_BAND
+    near = np.abs(t) < SERIES_BAND
     with np.errstate(invalid="ignore", divide="ignore"):
         closed = (1.0 - nfw_F(x)) / (x * x - 1.0)
-    return np.where(near, _poly(t, _f_SERIES), closed)
+    return np.where(near, horner(t, f_SERIES), closed)
 
 
 def nfw_h(x: np.ndarray) -> np.ndarray:
     """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X².
 
     For X < 1e-2 the two terms cancel (h ≈ X² ln(2/X)/2), so the series
-    h = X²(L/2 − 1/4) + X⁴(3L/8 − 7/32) + X⁶(5L/16 − 37/192), L = ln(2/X), is used (relative
-    error < 1e-12).
+    :func:`~bayeswl.profiles._nfw_radial.h_small_series` is used (relative error < 1e-12).
     """
     x = np.asarray(x, dtype=float)
-    small = x < SMALL_X
     with np.errstate(invalid="ignore", divide="ignore"):
-        big_l = np.log(2.0 / x)
-        x2 = x * x
-        series = x2 * (
-            big_l / 2.0
-            - 0.25
-            + x2 * (3.0 * big_l / 8.0 - 7.0 / 32.0 + x2 * (5.0 * big_l / 16.0 - 37.0 / 192.0))
-        )
-    return np.where(small, series, nfw_F(x) + np.log(x / 2.0))
+        series = h_small_series(x)
+    return np.where(x < SMALL_X, series, nfw_F(x) + np.log(x / 2.0))
 
 
 def nfw_f_h(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """f(X) and h(X) together: compiled when numba is there (:data:`USE_COMPILED`), else numpy."""
     if USE_COMPILED:
-        return nfw_f_h_compiled(x)
+        return radial.f_h_compiled(x)
     return nfw_f(x), nfw_h(x)
 
 
@@ -105,12 +95,34 @@ def nfw_scales(m200: np.ndarray, c200: np.ndarray, geometry: LensGeometry):
     return r_s * geometry.mpc_to_arcsec, kappa_s
 
 
+@njit(fast=True)
+def nfw_kernel(hp, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1) of spherical NFW halos; ``hp`` rows: x0, y0, κ_s, 1/θ_s²."""
+    rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
+    buf = np.empty(1)
+    ibuf = buf.view(np.int64)
+    for k in range(hp.shape[0]):
+        x0, y0, ks, inv_ts2 = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3]
+        if ks == 0.0:
+            continue
+        for i in range(x.size):
+            dx = x[i] - x0
+            dy = y[i] - y0
+            r2 = max(dx * dx + dy * dy, rmin2)
+            f, hb = radial.f_hb(r2 * inv_ts2, tables, buf, ibuf)
+            gt = ks * (hb - 2.0 * f)
+            kappa[k, i] += 2.0 * ks * f
+            g1[k, i] -= gt * (dx * dx - dy * dy) / r2
+            g2[k, i] -= gt * 2.0 * dx * dy / r2
+
+
 @register
 class NFW(HaloProfile):
     """Spherical Navarro–Frenk–White halo of mass M200c and concentration c200."""
 
     name = "nfw"
     params = ("x", "y", "m200", "c200")
+    example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": ""}
     bounds = {
         "x": (-np.inf, np.inf),
@@ -128,6 +140,15 @@ class NFW(HaloProfile):
         kappa = 2.0 * kappa_s * f * beta
         gamma_t = kappa_s * (4.0 * h / X**2 - 2.0 * f) * beta
         return kappa, tangential_to_complex(gamma_t, dx, dy, r)
+
+    kernel = staticmethod(nfw_kernel)
+
+    def kernel_inputs(self, params, geometry):
+        theta_s, kappa_s = nfw_scales(params["m200"], params["c200"], geometry)
+        return kernel_columns(params["x"], params["y"], kappa_s, 1.0 / theta_s**2)
+
+    def kernel_aux(self):
+        return radial.tables()
 
     def potential(self, x, y, beta, geometry, params):
         """Lensing potential ψ [arcsec²], shape (K, N)."""

@@ -17,8 +17,44 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import HaloProfile, batch_params, offsets, register, rotate
+from .._numba import njit
+from . import _nfw_radial as radial
+from .base import HaloProfile, batch_params, kernel_columns, offsets, register, rotate
 from .nfw import nfw_f_h, nfw_potential_dimless, nfw_scales
+
+#: floor of r_ε² [arcsec²] (a galaxy on the centre)
+R2_MIN = 1e-8
+
+
+@njit(fast=True)
+def pe_nfw_kernel(hp, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1); ``hp`` rows: x0, y0, κ_s, 1/θ_s², A, B, cos, sin, cos 2a, sin 2a."""
+    buf = np.empty(1)
+    ibuf = buf.view(np.int64)
+    for k in range(hp.shape[0]):
+        x0, y0, ks, inv_ts2 = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3]
+        a, b, ca, sa, c2, s2 = hp[k, 4], hp[k, 5], hp[k, 6], hp[k, 7], hp[k, 8], hp[k, 9]
+        if ks == 0.0:
+            continue
+        for i in range(x.size):
+            dx = x[i] - x0
+            dy = y[i] - y0
+            xp = dx * ca + dy * sa
+            yp = -dx * sa + dy * ca
+            r2 = max(a * xp * xp + b * yp * yp, R2_MIN)
+            f, hb = radial.f_hb(r2 * inv_ts2, tables, buf, ibuf)
+            kk = 2.0 * ks * f
+            kb = ks * hb
+            ax2 = a * a * xp * xp / r2
+            by2 = b * b * yp * yp / r2
+            axy = a * b * xp * yp / r2
+            pxx = 2.0 * kk * ax2 + kb * (a - 2.0 * ax2)
+            pyy = 2.0 * kk * by2 + kb * (b - 2.0 * by2)
+            pxy = 2.0 * (kk - kb) * axy
+            kappa[k, i] += 0.5 * (pxx + pyy)
+            gr1 = 0.5 * (pxx - pyy)
+            g1[k, i] += gr1 * c2 - pxy * s2
+            g2[k, i] += gr1 * s2 + pxy * c2
 
 
 @register
@@ -27,6 +63,7 @@ class PseudoEllipticalNFW(HaloProfile):
 
     name = "pe_nfw"
     params = ("x", "y", "m200", "c200", "ellipticity", "angle")
+    example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0, "ellipticity": 0.2, "angle": 30.0}
     units = {
         "x": "arcsec",
         "y": "arcsec",
@@ -50,7 +87,7 @@ class PseudoEllipticalNFW(HaloProfile):
         dx, dy, _ = offsets(x, y, x0, y0)
         xp, yp = rotate(dx, dy, angle)
         a, b = 1.0 - eps, 1.0 + eps
-        r2 = np.maximum(a * xp**2 + b * yp**2, 1e-8)
+        r2 = np.maximum(a * xp**2 + b * yp**2, R2_MIN)
         X = np.sqrt(r2) / theta_s
         f, h = nfw_f_h(X)
         k = 2.0 * kappa_s * f
@@ -63,11 +100,25 @@ class PseudoEllipticalNFW(HaloProfile):
         gamma_rot = (0.5 * (psi_xx - psi_yy) + 1j * psi_xy) * beta
         return kappa, gamma_rot * np.exp(2j * np.deg2rad(angle))
 
+    kernel = staticmethod(pe_nfw_kernel)
+
+    def kernel_inputs(self, params, geometry):
+        theta_s, kappa_s = nfw_scales(params["m200"], params["c200"], geometry)
+        eps = np.asarray(params["ellipticity"], dtype=float)
+        t = np.deg2rad(np.asarray(params["angle"], dtype=float))
+        return kernel_columns(
+            params["x"], params["y"], kappa_s, 1.0 / theta_s**2, 1.0 - eps, 1.0 + eps,
+            np.cos(t), np.sin(t), np.cos(2.0 * t), np.sin(2.0 * t),
+        )  # fmt: skip
+
+    def kernel_aux(self):
+        return radial.tables()
+
     def potential(self, x, y, beta, geometry, params):
         """Lensing potential ψ [arcsec²], shape (K, N)."""
         x0, y0, m200, c200, eps, angle = batch_params(params, self.params)
         theta_s, kappa_s = nfw_scales(m200, c200, geometry)
         dx, dy, _ = offsets(x, y, x0, y0)
         xp, yp = rotate(dx, dy, angle)
-        r = np.sqrt(np.maximum((1.0 - eps) * xp**2 + (1.0 + eps) * yp**2, 1e-8))
+        r = np.sqrt(np.maximum((1.0 - eps) * xp**2 + (1.0 + eps) * yp**2, R2_MIN))
         return 4.0 * kappa_s * theta_s**2 * nfw_potential_dimless(r / theta_s) * beta

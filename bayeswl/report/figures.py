@@ -82,7 +82,13 @@ def shear_whiskers(
     return out
 
 
-_EST_STYLE = {"ml": ("o", "C0"), "map": ("s", "C1"), "mean": ("^", "C2"), "median": ("v", "C3")}
+_EST_STYLE = {
+    "ml": ("o", "C0"),
+    "ml_polished": ("D", "C4"),
+    "map": ("s", "C1"),
+    "mean": ("^", "C2"),
+    "median": ("v", "C3"),
+}
 
 
 def _save(fig, out: Path) -> Path:
@@ -242,3 +248,28 @@ def pair_figure(res, out: Path, *, var_names: list[str] | None = None) -> Path:
     pm.savefig(out)
     plt.close("all")
     return Path(out)
+
+
+def rank_histogram_figure(sbc: dict, out: Path) -> Path:
+    """SBC rank (PIT) histograms, one panel per parameter, with the 95% band of a flat one."""
+    from scipy import stats
+
+    params = {n: s for n, s in sbc["parameters"].items() if s.get("n")}
+    ncol = min(4, max(1, len(params)))
+    nrow = max(1, -(-len(params) // ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.4 * nrow), squeeze=False)
+    for ax, (name, s) in zip(axes.ravel(), params.items(), strict=False):
+        counts = np.asarray(s["rank_counts"])
+        nb = counts.size
+        edges = np.linspace(0, 1, nb + 1)
+        lo, hi = stats.binom.ppf([0.025, 0.975], s["n"], 1.0 / nb)
+        ax.axhspan(lo, hi, color="0.85", lw=0)
+        ax.axhline(s["n"] / nb, color="0.5", lw=0.8)
+        ax.bar(edges[:-1], counts, width=1.0 / nb, align="edge", color="C0", edgecolor="k", lw=0.4)
+        ax.set_title(name, fontsize=8)
+        ax.set_xlim(0, 1)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(params) :]:
+        ax.axis("off")
+    fig.supxlabel("posterior CDF at the truth (PIT)", fontsize=8)
+    return _save(fig, out)

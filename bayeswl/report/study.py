@@ -55,6 +55,8 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         first_res, out / "posterior_positions.png"
     )
     figs["pair"] = figures.pair_figure(first_res, out / "pair_positions.png")
+    if a["sbc"]["parameters"]:
+        figs["sbc_ranks"] = figures.rank_histogram_figure(a["sbc"], out / "sbc_ranks.png")
     if a["profile_comparison"]:
         figs["bayes_factors"] = figures.bayes_factor_figure(
             a["profile_comparison"], a["x_axis"], out / "bayes_factors.png"
@@ -241,6 +243,7 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
             ),
         )
     )
+    b += _sbc_blocks(a["sbc"])
     if a["profile_comparison"]:
         b.append(("h2", "Model comparison"))
         rows = []
@@ -344,6 +347,50 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
         )
     )
     return b
+
+
+def _sbc_blocks(sbc: dict) -> list[tuple]:
+    """Simulation-based calibration: coverage at 50/68/95% and rank uniformity per parameter."""
+    if not sbc["parameters"]:
+        return []
+    if sbc["prior_draws"]:
+        note = (
+            "Every truth was drawn from the fitted prior (simulation-based calibration): the "
+            "PIT of a calibrated posterior is uniform and each central interval covers its "
+            "nominal fraction, within the binomial errors shown (1σ Wilson)."
+        )
+    else:
+        note = (
+            "The truths are fixed by the study and the priors centred on them, so this is not "
+            "simulation-based calibration: prior-dominated parameters (concentrations, masses "
+            "of undetected halos) over-cover by construction; read it for the well-measured "
+            "positions only."
+        )
+    rows = []
+    for name, s in sbc["parameters"].items():
+        if not s.get("n"):
+            continue
+        cells = [
+            f"{s[k]['fraction']:.2f} ± {s[k]['error']:.2f}"
+            for k in ("coverage_50", "coverage_68", "coverage_95")
+        ]
+        p = s["chi2_uniform_p"]
+        rows.append([name, s["n"], *cells, f"{s['ks_uniform_p']:.3f}",
+                     "—" if p is None else f"{p:.3f}"])  # fmt: skip
+    return [
+        ("h2", "Simulation-based calibration (rank statistics)"),
+        ("p", note),
+        (
+            "table",
+            (
+                "coverage of the central 50/68/95% credible intervals and uniformity of the "
+                "posterior CDF at the truth (KS and χ² p-values of the rank histogram)",
+                ["parameter", "n", "50%", "68%", "95%", "KS p", "χ² p"],
+                rows,
+            ),
+        ),
+        ("img", ("sbc_ranks.png", "Rank (PIT) histograms; grey: 95% band of a flat histogram.")),
+    ]
 
 
 def _markdown(blocks) -> str:

@@ -1,0 +1,142 @@
+"""The NFW radial functions f(X) and h(X) for compiled kernels: scalar exact forms and tables.
+
+* :func:`f_h_scalar`: f and h for one X > 0, the closed forms of :mod:`bayeswl.profiles.nfw`
+  with the same series (the coefficients live here, once, and the numpy functions use them).
+* Interpolation tables of f and hb = 4h/X² in q = X², one cubic per cell, 64 cells per octave
+  of q, built from the numpy reference functions; :func:`f_hb` reads the cell off the IEEE-754
+  exponent and mantissa bits of q (no logarithm per galaxy) and falls back to the exact forms
+  outside 2^-40 < q < 2^24. Relative error < 1e-9 (tested), far below the 1e-6 of |g| allowed.
+
+Used by the NFW and pseudo-elliptical NFW kernels; nothing here knows a halo or a likelihood.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from .._numba import HAVE_NUMBA, njit
+
+#: |X − 1| below which f and F use their Taylor series about X = 1 (error < 1e-11)
+SERIES_BAND = 1e-2
+#: below this X, h(X) uses its small-X series (the two terms of F + ln(X/2) cancel)
+SMALL_X = 1e-2
+#: Taylor coefficients of F(X) and f(X) in t = X − 1
+F_SERIES = (1.0, -2.0 / 3.0, 7.0 / 15.0, -12.0 / 35.0, 83.0 / 315.0, -146.0 / 693.0)
+f_SERIES = (1.0 / 3.0, -2.0 / 5.0, 13.0 / 35.0, -20.0 / 63.0, 61.0 / 231.0)
+
+#: table layout: octaves of q = X² from 2^E_MIN to 2^E_MAX, CELLS cells per octave
+E_MIN, E_MAX, CELLS = -40, 24, 64
+N_OCT = E_MAX - E_MIN
+_FRAC_BITS = 52 - int(np.log2(CELLS))  # mantissa bits below the cell index
+
+
+def horner(t, coeffs):
+    """Σ coeffs[i] tᵢ, for a scalar or an array ``t`` (numba and numpy alike)."""
+    out = t * 0.0
+    for i in range(len(coeffs) - 1, -1, -1):
+        out = out * t + coeffs[i]
+    return out
+
+
+def h_small_series(x):
+    """h(X) for X ≪ 1: X²(L/2 − 1/4) + X⁴(3L/8 − 7/32) + X⁶(5L/16 − 37/192), L = ln(2/X)."""
+    big_l = np.log(2.0 / x)
+    x2 = x * x
+    return x2 * (
+        big_l / 2.0
+        - 0.25
+        + x2 * (3.0 * big_l / 8.0 - 7.0 / 32.0 + x2 * (5.0 * big_l / 16.0 - 37.0 / 192.0))
+    )
+
+
+_horner = njit(horner)
+_h_small = njit(h_small_series)
+
+
+@njit
+def f_h_scalar(x):
+    """f(X) and h(X) for one X > 0."""
+    t = x - 1.0
+    if abs(t) < SERIES_BAND:
+        F = _horner(t, F_SERIES)
+        f = _horner(t, f_SERIES)
+    elif x < 1.0:
+        F = math.acosh(1.0 / x) / math.sqrt(1.0 - x * x)
+        f = (1.0 - F) / (x * x - 1.0)
+    else:
+        F = math.acos(1.0 / x) / math.sqrt(x * x - 1.0)
+        f = (1.0 - F) / (x * x - 1.0)
+    if x < SMALL_X:
+        return f, _h_small(x)
+    return f, F + math.log(0.5 * x)
+
+
+if HAVE_NUMBA:
+
+    @njit
+    def _f_h_flat(x, f, h):  # pragma: no cover - compiled
+        for i in range(x.size):
+            f[i], h[i] = f_h_scalar(x[i])
+
+
+def f_h_compiled(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """f(X) and h(X) for any array of X > 0 (numba)."""
+    xa = np.ascontiguousarray(x, dtype=np.float64)
+    f = np.empty_like(xa)
+    h = np.empty_like(xa)
+    _f_h_flat(xa.reshape(-1), f.reshape(-1), h.reshape(-1))
+    return f, h
+
+
+def build_tables() -> np.ndarray:
+    """Cubic coefficients, shape (2, N_OCT, CELLS, 4): [f, hb] × octave × cell × power of t."""
+    from .nfw import nfw_f, nfw_h
+
+    tnodes = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+    vand_inv = np.linalg.inv(np.vander(tnodes, 4, increasing=True))
+    e = np.arange(E_MIN, E_MAX)[:, None, None]
+    cell = np.arange(CELLS)[None, :, None]
+    m = 0.5 + (cell + tnodes[None, None, :]) / (2.0 * CELLS)
+    q = np.ldexp(m, e)
+    x = np.sqrt(q)
+    out = np.empty((2, N_OCT, CELLS, 4))
+    out[0] = nfw_f(x) @ vand_inv.T
+    out[1] = (4.0 * nfw_h(x) / q) @ vand_inv.T
+    return out
+
+
+@functools.cache
+def tables() -> np.ndarray:
+    """The interpolation tables, built once per process (about 10 ms)."""
+    return build_tables()
+
+
+@njit
+def f_hb(q, tables, buf, ibuf):
+    """f and hb = 4h/X² at q = X² from the tables (exact forms outside their range).
+
+    ``ibuf`` is an int64 view of the 1-element float64 ``buf``: exponent → octave, top mantissa
+    bits → cell, the rest → position t in the cell. This is frexp without the call (3 ns
+    instead of 8 per lookup).
+    """
+    buf[0] = q
+    b = ibuf[0]
+    o = ((b >> 52) & 0x7FF) - 1022 - E_MIN
+    if o < 0 or o >= N_OCT:
+        f, h = f_h_scalar(math.sqrt(q))
+        return f, 4.0 * h / q
+    j = (b >> _FRAC_BITS) & (CELLS - 1)
+    t = (b & ((1 << _FRAC_BITS) - 1)) * (1.0 / (1 << _FRAC_BITS))
+    a = tables[0, o, j]
+    c = tables[1, o, j]
+    return (a[0] + t * (a[1] + t * (a[2] + t * a[3])), c[0] + t * (c[1] + t * (c[2] + t * c[3])))
+
+
+@njit
+def f_hb_table(q, tables):
+    """:func:`f_hb` for one value (tests, tools)."""
+    buf = np.empty(1)
+    return f_hb(q, tables, buf, buf.view(np.int64))

@@ -1,0 +1,97 @@
+"""Every registered profile through one contract: its compiled kernel against its numpy
+``kappa_gamma``, and κ, γ against finite differences of its potential where it has one.
+
+A new profile passes this file by setting ``example`` and implementing the methods; nothing here
+names a profile.
+"""
+
+import numpy as np
+import pytest
+
+from bayeswl import likelihood as lk
+from bayeswl.cosmology import LensGeometry, make_cosmology
+from bayeswl.profiles import available_profiles, get_profile
+
+GEO = LensGeometry(0.6, make_cosmology(None))
+KERNEL_RTOL = 1e-8  # tables of the NFW radial functions (1e-9) and summation order
+FD_TOL = 1e-4  # 4th-order central differences with h = 1e-2 arcsec
+
+
+def _grid():
+    rng = np.random.default_rng(11)
+    x = rng.uniform(-100, 100, 600)
+    y = rng.uniform(-100, 100, 600)
+    return np.concatenate([x, [3.0, 3.0 + 1e-6]]), np.concatenate([y, [-2.0, -2.0]])
+
+
+def _points(prof, k=7):
+    """k parameter sets around the profile's example (masses ×0.3–3, centres moved)."""
+    rng = np.random.default_rng(len(prof.name))
+    out = {}
+    for p, v in prof.example.items():
+        if p in ("x", "y"):
+            out[p] = v + rng.normal(0, 5, k)
+        elif p == prof.mass_param:
+            out[p] = v * np.exp(rng.uniform(np.log(0.3), np.log(3), k))
+        elif p == "angle":
+            out[p] = rng.uniform(-180, 180, k)
+        else:
+            out[p] = v * rng.uniform(0.5, 1.5, k)
+    return out
+
+
+@pytest.mark.parametrize("name", available_profiles())
+def test_profile_declares_the_interface(name):
+    prof = get_profile(name)
+    assert set(prof.example) == set(prof.params) == set(prof.units) == set(prof.bounds)
+    assert prof.mass_param in prof.params
+    prof.check(prof.example)
+
+
+@pytest.mark.parametrize("name", available_profiles())
+def test_compiled_kernel_equals_numpy(name):
+    prof = get_profile(name)
+    if type(prof).kernel is None or not lk.USE_COMPILED:
+        pytest.skip(f"{name} has no compiled kernel")
+    x, y = _grid()
+    params = _points(prof)
+    kap_ref, gam_ref = prof.kappa_gamma(x, y, 1.0, GEO, params)
+    k = len(params["x"])
+    kap, g1, g2 = np.full((k, x.size), 0.25), np.zeros((k, x.size)), np.zeros((k, x.size))
+    type(prof).kernel(prof.kernel_inputs(params, GEO), x, y, prof.kernel_aux(), kap, g1, g2)
+    scale = np.abs(kap_ref) + np.abs(gam_ref)
+    assert np.max(np.abs(kap - 0.25 - kap_ref) / scale) < KERNEL_RTOL  # it adds, not sets
+    assert np.max(np.abs(g1 + 1j * g2 - gam_ref) / scale) < KERNEL_RTOL
+    # a massless halo adds nothing
+    params[prof.mass_param] = np.zeros(k)
+    kap[:] = 0.0
+    type(prof).kernel(prof.kernel_inputs(params, GEO), x, y, prof.kernel_aux(), kap, g1, g2)
+    assert not kap.any()
+
+
+@pytest.mark.parametrize("name", available_profiles())
+def test_kappa_gamma_from_potential(name):
+    prof = get_profile(name)
+    if not hasattr(prof, "potential"):
+        pytest.skip(f"{name} has no potential")
+    x, y = _grid()
+    far = np.hypot(x - 3.0, y + 2.0) > 8.0  # away from the centres of the sets
+    x, y = x[far][:200], y[far][:200]
+    params = {p: np.array([v]) for p, v in prof.example.items()}
+    h = 1e-2
+
+    def psi(dx, dy):
+        return prof.potential(x + dx, y + dy, 1.0, GEO, params)[0]
+
+    def d2(ax):
+        e = np.array([h, 0.0]) if ax == 0 else np.array([0.0, h])
+        return (
+            -psi(*(2 * e)) + 16 * psi(*e) - 30 * psi(0, 0) + 16 * psi(*(-e)) - psi(*(-2 * e))
+        ) / (12 * h * h)
+
+    pxx, pyy = d2(0), d2(1)
+    pxy = (psi(h, h) - psi(h, -h) - psi(-h, h) + psi(-h, -h)) / (4 * h * h)
+    kap, gam = prof.kappa_gamma(x, y, 1.0, GEO, params)
+    scale = np.abs(kap[0]) + np.abs(gam[0])
+    assert np.max(np.abs(0.5 * (pxx + pyy) - kap[0]) / scale) < FD_TOL
+    assert np.max(np.abs(0.5 * (pxx - pyy) + 1j * pxy - gam[0]) / scale) < FD_TOL
