@@ -212,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--masses", type=float, nargs="+", default=None, help="main M200 [M_sun]")
     s.add_argument("--configs", nargs="+", default=None)
     s.add_argument("--nlive", type=int, default=None)
+    s.add_argument(
+        "--form",
+        choices=["exact", "option7"],
+        default=None,
+        help="likelihood form of every model (default: each model's own, exact when unset)",
+    )
     s.add_argument("--keep-catalogues", action="store_true")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_batch)

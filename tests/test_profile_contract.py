@@ -45,6 +45,7 @@ def test_profile_declares_the_interface(name):
     prof = get_profile(name)
     assert set(prof.example) == set(prof.params) == set(prof.units) == set(prof.bounds)
     assert prof.mass_param in prof.params
+    assert isinstance(prof.family, str) and prof.family
     prof.check(prof.example)
 
 

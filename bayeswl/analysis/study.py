@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 
 from ..estimators import ESTIMATORS
+from ..profiles import get_profile
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
 from .calibration import coverage, pit, sbc_summary
@@ -24,7 +25,10 @@ from .offsets import posterior_offsets
 DIRECTIONS = ("radial", "tangential")
 #: ln B above which a sub-halo counts as detected ("moderate" on the Jeffreys scale).
 DETECTION_LN_B = 2.5
-_FAMILY = {"nfw": "nfw", "pe_nfw": "nfw", "sis": "isothermal", "sie": "isothermal"}
+
+
+def _family(profile: str | None) -> str | None:
+    return None if profile is None else get_profile(profile).family
 
 
 def collect(store) -> list[dict]:
@@ -214,7 +218,7 @@ def _profile_comparison(rows, prim, xvar) -> dict:
                 continue
             a, b = models[prim], models[other]
             lnb, err = bayes_factor(a["logz"], a["logzerr"], b["logz"], b["logzerr"])
-            true_family = _FAMILY.get(next(iter(a["truth"].values()))["profile"])
+            true_family = _family(next(iter(a["truth"].values()))["profile"])
             pairs.append(
                 {
                     "config": config,
@@ -223,8 +227,8 @@ def _profile_comparison(rows, prim, xvar) -> dict:
                     "ln_B": lnb,
                     "ln_B_err": err,
                     "true_family": true_family,
-                    "family_A": _FAMILY.get(a["model_main_profile"]),
-                    "family_B": _FAMILY.get(b["model_main_profile"]),
+                    "family_A": _family(a["model_main_profile"]),
+                    "family_B": _family(b["model_main_profile"]),
                     "halos_A": a["n_model_halos"],
                     "halos_B": b["n_model_halos"],
                     "halos_true": len(a["truth"]),
@@ -252,6 +256,19 @@ def _profile_comparison(rows, prim, xvar) -> dict:
         if kind == "profile":
             right = [(p["ln_B"] > 0) == (p["true_family"] == p["family_A"]) for p in pairs]
             entry["fraction_preferring_true_profile"] = float(np.mean(right))
+            entry["by_true_family"] = {
+                fam: {
+                    "n": len(sel),
+                    "fraction_preferring_true_profile": float(np.mean(sel)),
+                    "mean_ln_B": float(
+                        np.mean([p["ln_B"] for p in pairs if p["true_family"] == fam])
+                    ),
+                }  # fmt: skip
+                for fam in sorted({p["true_family"] for p in pairs})
+                for sel in [
+                    [ok for ok, p in zip(right, pairs, strict=True) if p["true_family"] == fam]
+                ]
+            }
         groups: dict = defaultdict(list)
         for p in pairs:
             groups[p["mass"] if xvar == "mass" else p["config"]].append(p["ln_B"])

@@ -97,6 +97,7 @@ def run_tasks(
 
 def run_batch_cli(a) -> int:
     run = load_run(a.run).shrink(realisations=a.realisations, masses=a.masses, configs=a.configs)
+    run = run.with_likelihood_form(a.form)
     summary = run_batch(
         run,
         Path(a.out),

@@ -142,6 +142,19 @@ class RunSpec:
             out.configs = {c: self.configs[c] for c in configs}
         return out
 
+    def with_likelihood_form(self, form: str | None) -> RunSpec:
+        """The same study with every model's ``likelihood.form`` set (command-line ``--form``);
+        the override is appended to the run text, so the run directory records it."""
+        if form is None:
+            return self
+        out = copy.copy(self)
+        over = {"likelihood": {"form": form}}
+        out.models = {k: deep_merge(v, over) for k, v in self.models.items()}
+        for i, (k, v) in enumerate(out.models.items()):
+            model_from_dict(v, source=f"{self.source} [models[{i}] = {k}] (--form)")
+        out.text = f"{self.text.rstrip()}\n# command line: --form {form}\n"
+        return out
+
     def field_dict(self, config: str, mass: float) -> dict:
         """The field mapping of one configuration at one main-halo mass."""
         over = copy.deepcopy(self.configs[config])

@@ -42,6 +42,8 @@ class HaloProfile(ABC):
     #: Typical parameter values (a cluster-scale halo off the origin): docs and the contract test
     #: that every registered profile passes (tests/test_profile_contract.py).
     example: ClassVar[dict[str, float]]
+    #: The profile family compared by Bayes factors ("nfw" for NFW and PE-NFW, ...).
+    family: ClassVar[str]
     #: The parameter that sets the halo's mass (M200c, M_sun): mass ratios, c(M), reports.
     mass_param: ClassVar[str] = "m200"
     #: The compiled kernel, or None (then models with this profile use the numpy likelihood):

@@ -72,6 +72,7 @@ class SIS(HaloProfile):
     """Singular isothermal sphere of mass M200c."""
 
     name = "sis"
+    family = "isothermal"
     params = ("x", "y", "m200")
     example = {"x": 3.0, "y": -2.0, "m200": 8e14}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass"}
@@ -98,6 +99,7 @@ class SIE(HaloProfile):
     """Singular isothermal ellipsoid of mass M200c, density ellipticity ε at ``angle`` deg."""
 
     name = "sie"
+    family = "isothermal"
     params = ("x", "y", "m200", "ellipticity", "angle")
     example = {"x": 3.0, "y": -2.0, "m200": 8e14, "ellipticity": 0.2, "angle": 30.0}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "ellipticity": "", "angle": "deg"}

@@ -121,6 +121,7 @@ class NFW(HaloProfile):
     """Spherical Navarro–Frenk–White halo of mass M200c and concentration c200."""
 
     name = "nfw"
+    family = "nfw"
     params = ("x", "y", "m200", "c200")
     example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": ""}

@@ -62,6 +62,7 @@ class PseudoEllipticalNFW(HaloProfile):
     """NFW with an elliptical potential of ellipticity ``ellipticity`` at ``angle`` degrees."""
 
     name = "pe_nfw"
+    family = "nfw"
     params = ("x", "y", "m200", "c200", "ellipticity", "angle")
     example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0, "ellipticity": 0.2, "angle": 30.0}
     units = {
