@@ -14,6 +14,7 @@ import astropy.units as u
 import numpy as np
 from astropy.constants import G, c
 
+from ._numba import njit
 from .errors import BayeswlInputError
 
 ARCSEC_PER_RAD = float((1 * u.rad).to(u.arcsec).value)
@@ -61,6 +62,22 @@ def maccio08_concentration(m200: np.ndarray | float, h: float) -> np.ndarray:
     """
     m = np.asarray(m200, dtype=float)
     return 10.0 ** (0.830 - 0.098 * np.log10(np.maximum(m, 1e-300) * h / 1e12))
+
+
+@njit
+def r200_from(m200, rho_crit):
+    """r200c [Mpc] of an M200c halo [M_sun] for ρ_c [M_sun/Mpc³]: M = 200 ρ_c (4π/3) r³.
+    Plain arithmetic, compiled (when numba is there) for scalars and arrays alike, so numpy
+    callers and the compiled kernels share it."""
+    return np.cbrt(3.0 * m200 / (4.0 * np.pi * 200.0 * rho_crit))
+
+
+@njit
+def einstein_radius_from(m200, rho_crit):
+    """SIS Einstein radius [arcsec] for β = 1 of an M200c > 0 halo: θE = 4π σ²/c² with
+    σ² = G M200 / (2 r200) (CONVENTIONS). Plain arithmetic, as :func:`r200_from`."""
+    sigma2 = _G_KMS * m200 / (2.0 * r200_from(m200, rho_crit))
+    return 4.0 * np.pi * sigma2 / (_C_KMS * _C_KMS) * ARCSEC_PER_RAD
 
 
 @dataclass(frozen=True)
@@ -117,8 +134,7 @@ class LensGeometry:
 
     def r200(self, m200: np.ndarray | float) -> np.ndarray:
         """r200c [Mpc] of an M200c halo [M_sun]: M = 200 ρ_c (4π/3) r³."""
-        m = np.asarray(m200, dtype=float)
-        return np.cbrt(3.0 * m / (4.0 * np.pi * 200.0 * self.rho_crit))
+        return r200_from(np.asarray(m200, dtype=float), self.rho_crit)
 
     def sigma_v(self, m200: np.ndarray | float) -> np.ndarray:
         """Velocity dispersion [km/s] of the SIS of this M200: M200 = 2 σ² r200 / G."""
@@ -129,7 +145,9 @@ class LensGeometry:
 
     def einstein_radius_inf(self, m200: np.ndarray | float) -> np.ndarray:
         """SIS Einstein radius [arcsec] for β = 1: θE = 4π (σ/c)²; multiply by β = D_ls/D_s."""
-        return 4.0 * np.pi * (self.sigma_v(m200) / _C_KMS) ** 2 * ARCSEC_PER_RAD
+        m = np.asarray(m200, dtype=float)
+        good = m > 0
+        return np.where(good, einstein_radius_from(np.where(good, m, 1.0), self.rho_crit), 0.0)
 
     def concentration(self, m200: np.ndarray | float) -> np.ndarray:
         """The Macciò 2008 c200 for this cosmology's h."""

@@ -199,20 +199,28 @@ class CompiledLikelihood(ShearLikelihood):
 
     def __post_init__(self):
         super().__post_init__()
-        self._aux = [p.kernel_aux() for p in self.space.profiles]
-        self._kernels = [type(p).kernel for p in self.space.profiles]
+        profiles = self.space.profiles
+        self._halos = [
+            (
+                type(p).kernel,
+                [f"{h.name}.{name}" for name in p.params],
+                p.kernel_constants(self.space.geometry),
+                p.kernel_aux(),
+            )
+            for h, p in zip(self.space.config.halos, profiles, strict=True)
+        ]
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
-        n = self.x.size
-        kappa = np.zeros((t.shape[0], n))
-        g1 = np.zeros((t.shape[0], n))
-        g2 = np.zeros((t.shape[0], n))
-        geo = self.space.geometry
-        for halo, kern, aux in zip(
-            self.space.halos(t, values=vals), self._kernels, self._aux, strict=True
-        ):
-            kern(halo.profile.kernel_inputs(halo.params, geo), self.x, self.y, aux, kappa, g1, g2)
+        k, n = t.shape[0], self.x.size
+        kappa = np.zeros((k, n))
+        g1 = np.zeros((k, n))
+        g2 = np.zeros((k, n))
+        for kern, keys, consts, aux in self._halos:
+            pp = np.empty((k, len(keys)))  # the halo's parameters in its profile's order
+            for j, key in enumerate(keys):
+                pp[:, j] = vals[key]
+            kern(pp, consts, self.x, self.y, aux, kappa, g1, g2)
         out = np.empty(t.shape[0])
         self._reduce(
             kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2,

@@ -40,6 +40,12 @@ def _points(prof, k=7):
     return out
 
 
+def _kernel(prof, params, x, y, kap, g1, g2):
+    pp = np.column_stack([np.broadcast_to(params[p], kap.shape[:1]) for p in prof.params])
+    consts = prof.kernel_constants(GEO)
+    type(prof).kernel(np.ascontiguousarray(pp), consts, x, y, prof.kernel_aux(), kap, g1, g2)
+
+
 @pytest.mark.parametrize("name", available_profiles())
 def test_profile_declares_the_interface(name):
     prof = get_profile(name)
@@ -59,14 +65,14 @@ def test_compiled_kernel_equals_numpy(name):
     kap_ref, gam_ref = prof.kappa_gamma(x, y, 1.0, GEO, params)
     k = len(params["x"])
     kap, g1, g2 = np.full((k, x.size), 0.25), np.zeros((k, x.size)), np.zeros((k, x.size))
-    type(prof).kernel(prof.kernel_inputs(params, GEO), x, y, prof.kernel_aux(), kap, g1, g2)
+    _kernel(prof, params, x, y, kap, g1, g2)
     scale = np.abs(kap_ref) + np.abs(gam_ref)
     assert np.max(np.abs(kap - 0.25 - kap_ref) / scale) < KERNEL_RTOL  # it adds, not sets
     assert np.max(np.abs(g1 + 1j * g2 - gam_ref) / scale) < KERNEL_RTOL
     # a massless halo adds nothing
     params[prof.mass_param] = np.zeros(k)
     kap[:] = 0.0
-    type(prof).kernel(prof.kernel_inputs(params, GEO), x, y, prof.kernel_aux(), kap, g1, g2)
+    _kernel(prof, params, x, y, kap, g1, g2)
     assert not kap.any()
 
 

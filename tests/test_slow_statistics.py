@@ -56,3 +56,47 @@ def test_no_position_bias_with_intrinsic_shapes_only(baseline_study):
             s = baseline_study["estimators"][halo]["ml"][comp]
             assert abs(s["bias"]) < 3 * s["bias_err"], (halo, comp, s)
     assert np.isfinite(baseline_study["estimators"]["sub1"]["ml"]["radial"]["scatter"])
+
+
+N_SBC = 40
+
+
+@pytest.fixture(scope="module")
+def sbc_study(tmp_path_factory):
+    """A small simulation-based calibration: an SIS whose position and mass are drawn from the
+    fitted prior in each of 40 realisations (the calibration machinery of the batch layer)."""
+    from bayeswl.analysis.study import analyse, collect
+    from bayeswl.batch.driver import run_batch
+    from bayeswl.batch.runspec import load_run
+    from bayeswl.batch.store import RunStore
+
+    d = tmp_path_factory.mktemp("sbc")
+    (d / "model.yaml").write_text("""
+name: sis_sbc
+halos:
+  h: {profile: sis, x: gaussian(0, 3), y: gaussian(0, 3), m200: uniform(3e14, 1.5e15)}
+sampler: {nlive: 150, seed: 1}
+""")
+    (d / "run.yaml").write_text(f"""
+name: slow_sbc
+seed: 91
+field: {REPO}/runs/fields/baseline.yaml
+field_overrides: {{galaxies: {{density: 40}}}}
+calibration: {{truths: prior}}
+configs: {{sis: {{}}}}
+realisations: {N_SBC}
+models: [{d}/model.yaml]
+""")
+    run_batch(load_run(d / "run.yaml"), d / "out", progress=False)
+    return analyse(collect(RunStore(d / "out")), d / "out")["sbc"]
+
+
+def test_simulation_based_calibration(sbc_study):
+    """Posterior CDF at the truth uniform (KS p > 0.001) and 50/68/95% coverage within 3
+    binomial standard deviations, for every parameter of the exact-likelihood fit."""
+    assert sbc_study["prior_draws"]
+    for name, s in sbc_study["parameters"].items():
+        assert s["n"] == N_SBC
+        assert s["ks_uniform_p"] > 1e-3, (name, s)
+        for level in ("coverage_50", "coverage_68", "coverage_95"):
+            assert abs(s[level]["pull"]) < 3, (name, level, s[level])

@@ -47,9 +47,11 @@ class HaloProfile(ABC):
     #: The parameter that sets the halo's mass (M200c, M_sun): mass ratios, c(M), reports.
     mass_param: ClassVar[str] = "m200"
     #: The compiled kernel, or None (then models with this profile use the numpy likelihood):
-    #: ``kernel(hp, x, y, aux, kappa, g1, g2)`` *adds* κ and γ for β = 1 of K parameter sets at
-    #: N galaxies to the (K, N) arrays ``kappa``, ``g1``, ``g2``. ``hp`` (K, M) are the rows of
-    #: :meth:`kernel_inputs`, ``aux`` the array of :meth:`kernel_aux`. Wrap it in staticmethod.
+    #: ``kernel(pp, consts, x, y, aux, kappa, g1, g2)`` *adds* κ and γ for β = 1 of K parameter
+    #: sets at N galaxies to the (K, N) arrays ``kappa``, ``g1``, ``g2``. ``pp`` (K, P) holds
+    #: the parameters in :attr:`params` order, ``consts`` is :meth:`kernel_constants`, ``aux``
+    #: :meth:`kernel_aux`. It derives scales with the same plain-arithmetic helpers as the numpy
+    #: path (e.g. ``nfw_scale_values``). Wrap it in staticmethod.
     kernel: ClassVar[Callable | None] = None
 
     @abstractmethod
@@ -68,13 +70,10 @@ class HaloProfile(ABC):
         :attr:`params`.
         """
 
-    def kernel_inputs(
-        self, params: Mapping[str, np.ndarray | float], geometry: LensGeometry
-    ) -> np.ndarray:
-        """What :attr:`kernel` reads per parameter set, (K, M) float64: centre first, then
-        whatever the profile derives with numpy (scale radii, normalisations, rotations), so the
-        compiled loop only does the per-galaxy work."""
-        raise NotImplementedError(f"profile {self.name!r} has no compiled kernel")
+    def kernel_constants(self, geometry: LensGeometry) -> np.ndarray:
+        """What :attr:`kernel` reads of the lens geometry (ρ_c, Σ_crit,∞, ...), float64 (C,);
+        computed once per likelihood."""
+        return _NO_AUX
 
     def kernel_aux(self) -> np.ndarray:
         """A read-only array the kernel needs besides ``hp`` (tables); empty by default."""
@@ -124,12 +123,6 @@ def available_profiles() -> list[str]:
 def batch_params(params: dict[str, np.ndarray | float], names: tuple[str, ...]) -> list[np.ndarray]:
     """Parameter arrays as column vectors of shape (K, 1), broadcastable against (N,)."""
     return [np.asarray(params[n], dtype=float).reshape(-1, 1) for n in names]
-
-
-def kernel_columns(*cols: np.ndarray | float) -> np.ndarray:
-    """(K,) arrays or scalars (broadcast) as the contiguous (K, M) float64 rows of a kernel."""
-    arrs = np.broadcast_arrays(*[np.asarray(c, dtype=float).reshape(-1) for c in cols])
-    return np.ascontiguousarray(np.stack(arrs, axis=1))
 
 
 def offsets(x: np.ndarray, y: np.ndarray, x0: np.ndarray, y0: np.ndarray):

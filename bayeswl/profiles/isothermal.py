@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 
 from .._numba import njit
+from ..cosmology import einstein_radius_from
 from .base import (
     R_MIN_ARCSEC,
     HaloProfile,
     batch_params,
-    kernel_columns,
     offsets,
     register,
     rotate,
@@ -25,10 +25,15 @@ from .base import (
 ELLIPTICAL_R_MIN = 1e-4
 
 
-def axis_ratio(ellipticity: np.ndarray) -> np.ndarray:
-    """q = b/a of contours with χ-type ellipticity ε = (a² − b²)/(a² + b²)."""
-    e = np.asarray(ellipticity, dtype=float)
+@njit
+def axis_ratio_of(e):
+    """q = b/a of contours with χ-type ellipticity ε = (a² − b²)/(a² + b²) (plain arithmetic)."""
     return np.sqrt((1.0 - e) / (1.0 + e))
+
+
+def axis_ratio(ellipticity: np.ndarray) -> np.ndarray:
+    """q = b/a of contours with χ-type ellipticity ε (arrays or scalars)."""
+    return axis_ratio_of(np.asarray(ellipticity, dtype=float))
 
 
 def _isothermal(x, y, beta, geometry, x0, y0, m200, eps, angle):
@@ -42,13 +47,18 @@ def _isothermal(x, y, beta, geometry, x0, y0, m200, eps, angle):
 
 
 @njit(fast=True)
-def isothermal_kernel(hp, x, y, aux, kappa, g1, g2):  # pragma: no cover - compiled
-    """Adds κ, γ (β = 1) of SIE/SIS halos; ``hp`` rows: x0, y0, θE/2, q, cos, sin."""
+def isothermal_kernel(pp, consts, x, y, aux, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1) of SIS or SIE halos; ``pp`` rows: x, y, m200[, ellipticity, angle]."""
     rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
-    for k in range(hp.shape[0]):
-        x0, y0, half_te, q, ca, sa = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3], hp[k, 4], hp[k, 5]
-        if half_te == 0.0:
+    elliptical = pp.shape[1] > 3
+    for k in range(pp.shape[0]):
+        x0, y0, m200 = pp[k, 0], pp[k, 1], pp[k, 2]
+        if not m200 > 0.0:
             continue
+        half_te = 0.5 * einstein_radius_from(m200, consts[0])
+        q = axis_ratio_of(pp[k, 3]) if elliptical else 1.0
+        t = pp[k, 4] * (np.pi / 180.0) if elliptical else 0.0
+        ca, sa = np.cos(t), np.sin(t)
         for i in range(x.size):
             dx = x[i] - x0
             dy = y[i] - y0
@@ -61,10 +71,9 @@ def isothermal_kernel(hp, x, y, aux, kappa, g1, g2):  # pragma: no cover - compi
             g2[k, i] -= kk * 2.0 * dx * dy / r2
 
 
-def _isothermal_inputs(params, geometry, eps, angle) -> np.ndarray:
-    t = np.deg2rad(np.asarray(angle, dtype=float))
-    half_te = 0.5 * geometry.einstein_radius_inf(np.asarray(params["m200"], dtype=float))
-    return kernel_columns(params["x"], params["y"], half_te, axis_ratio(eps), np.cos(t), np.sin(t))
+def _constants(geometry) -> np.ndarray:
+    """ρ_c [M_sun/Mpc³]: what the kernel reads of the lens geometry (θE from M200)."""
+    return np.array([geometry.rho_crit])
 
 
 @register
@@ -84,8 +93,8 @@ class SIS(HaloProfile):
 
     kernel = staticmethod(isothermal_kernel)
 
-    def kernel_inputs(self, params, geometry):
-        return _isothermal_inputs(params, geometry, 0.0, 0.0)
+    def kernel_constants(self, geometry):
+        return _constants(geometry)
 
     def potential(self, x, y, beta, geometry, params):
         """Lensing potential ψ = θE θ [arcsec²], shape (K, N)."""
@@ -117,5 +126,5 @@ class SIE(HaloProfile):
 
     kernel = staticmethod(isothermal_kernel)
 
-    def kernel_inputs(self, params, geometry):
-        return _isothermal_inputs(params, geometry, params["ellipticity"], params["angle"])
+    def kernel_constants(self, geometry):
+        return _constants(geometry)

@@ -16,14 +16,13 @@ from __future__ import annotations
 import numpy as np
 
 from .._numba import njit
-from ..cosmology import LensGeometry
+from ..cosmology import LensGeometry, r200_from
 from . import _nfw_radial as radial
 from ._nfw_radial import F_SERIES, SERIES_BAND, SMALL_X, f_SERIES, h_small_series, horner
 from .base import (
     R_MIN_ARCSEC,
     HaloProfile,
     batch_params,
-    kernel_columns,
     offsets,
     register,
     tangential_to_complex,
@@ -82,29 +81,46 @@ def nfw_potential_dimless(x: np.ndarray) -> np.ndarray:
     return 0.5 * (np.log(x / 2.0) ** 2 + np.where(x < 1.0, inner, outer))
 
 
+def nfw_scale_values(m200, c200, rho_crit, sigma_crit_inf, mpc_to_arcsec):
+    """θ_s [arcsec] and κ_s (β = 1) of NFW halos with M200c > 0 and c200 > 0: r_s = r200/c,
+    δ_c = (200/3) c³/[ln(1 + c) − c/(1 + c)], κ_s = δ_c ρ_c r_s / Σ_crit,∞. Plain arithmetic,
+    shared by the numpy path and the compiled kernels."""
+    r_s = r200_from(m200, rho_crit) / c200
+    delta_c = (200.0 / 3.0) * c200**3 / (np.log1p(c200) - c200 / (1.0 + c200))
+    return r_s * mpc_to_arcsec, delta_c * rho_crit * r_s / sigma_crit_inf
+
+
 def nfw_scales(m200: np.ndarray, c200: np.ndarray, geometry: LensGeometry):
     """θ_s [arcsec] and κ_s (β = 1) of NFW halos; massless or c ≤ 0 halos get κ_s = 0."""
     m200 = np.asarray(m200, dtype=float)
     c200 = np.asarray(c200, dtype=float)
     good = (m200 > 0) & (c200 > 0)
-    m = np.where(good, m200, 1.0)
-    cc = np.where(good, c200, 1.0)
-    r_s = geometry.r200(m) / cc
-    delta_c = (200.0 / 3.0) * cc**3 / (np.log1p(cc) - cc / (1.0 + cc))
-    kappa_s = np.where(good, delta_c * geometry.rho_crit * r_s / geometry.sigma_crit_inf, 0.0)
-    return r_s * geometry.mpc_to_arcsec, kappa_s
+    theta_s, kappa_s = nfw_scale_values(
+        np.where(good, m200, 1.0), np.where(good, c200, 1.0), *_constants(geometry)
+    )
+    return theta_s, np.where(good, kappa_s, 0.0)
+
+
+def _constants(geometry: LensGeometry) -> np.ndarray:
+    """ρ_c, Σ_crit,∞, arcsec per Mpc: what NFW kernels read of the lens geometry."""
+    return np.array([geometry.rho_crit, geometry.sigma_crit_inf, geometry.mpc_to_arcsec])
+
+
+_scale_values_c = njit(nfw_scale_values)
 
 
 @njit(fast=True)
-def nfw_kernel(hp, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
-    """Adds κ, γ (β = 1) of spherical NFW halos; ``hp`` rows: x0, y0, κ_s, 1/θ_s²."""
+def nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1) of spherical NFW halos; ``pp`` rows: x, y, m200, c200."""
     rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
     buf = np.empty(1)
     ibuf = buf.view(np.int64)
-    for k in range(hp.shape[0]):
-        x0, y0, ks, inv_ts2 = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3]
-        if ks == 0.0:
+    for k in range(pp.shape[0]):
+        x0, y0, m200, c200 = pp[k, 0], pp[k, 1], pp[k, 2], pp[k, 3]
+        if not (m200 > 0.0 and c200 > 0.0):
             continue
+        theta_s, ks = _scale_values_c(m200, c200, consts[0], consts[1], consts[2])
+        inv_ts2 = 1.0 / (theta_s * theta_s)
         for i in range(x.size):
             dx = x[i] - x0
             dy = y[i] - y0
@@ -144,9 +160,8 @@ class NFW(HaloProfile):
 
     kernel = staticmethod(nfw_kernel)
 
-    def kernel_inputs(self, params, geometry):
-        theta_s, kappa_s = nfw_scales(params["m200"], params["c200"], geometry)
-        return kernel_columns(params["x"], params["y"], kappa_s, 1.0 / theta_s**2)
+    def kernel_constants(self, geometry):
+        return _constants(geometry)
 
     def kernel_aux(self):
         return radial.tables()

@@ -19,23 +19,27 @@ import numpy as np
 
 from .._numba import njit
 from . import _nfw_radial as radial
-from .base import HaloProfile, batch_params, kernel_columns, offsets, register, rotate
-from .nfw import nfw_f_h, nfw_potential_dimless, nfw_scales
+from .base import HaloProfile, batch_params, offsets, register, rotate
+from .nfw import _constants, _scale_values_c, nfw_f_h, nfw_potential_dimless, nfw_scales
 
 #: floor of r_ε² [arcsec²] (a galaxy on the centre)
 R2_MIN = 1e-8
 
 
 @njit(fast=True)
-def pe_nfw_kernel(hp, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
-    """Adds κ, γ (β = 1); ``hp`` rows: x0, y0, κ_s, 1/θ_s², A, B, cos, sin, cos 2a, sin 2a."""
+def pe_nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1); ``pp`` rows: x, y, m200, c200, ellipticity, angle [deg]."""
     buf = np.empty(1)
     ibuf = buf.view(np.int64)
-    for k in range(hp.shape[0]):
-        x0, y0, ks, inv_ts2 = hp[k, 0], hp[k, 1], hp[k, 2], hp[k, 3]
-        a, b, ca, sa, c2, s2 = hp[k, 4], hp[k, 5], hp[k, 6], hp[k, 7], hp[k, 8], hp[k, 9]
-        if ks == 0.0:
+    for k in range(pp.shape[0]):
+        x0, y0, m200, c200 = pp[k, 0], pp[k, 1], pp[k, 2], pp[k, 3]
+        if not (m200 > 0.0 and c200 > 0.0):
             continue
+        theta_s, ks = _scale_values_c(m200, c200, consts[0], consts[1], consts[2])
+        inv_ts2 = 1.0 / (theta_s * theta_s)
+        a, b = 1.0 - pp[k, 4], 1.0 + pp[k, 4]
+        t = pp[k, 5] * (np.pi / 180.0)
+        ca, sa, c2, s2 = np.cos(t), np.sin(t), np.cos(2.0 * t), np.sin(2.0 * t)
         for i in range(x.size):
             dx = x[i] - x0
             dy = y[i] - y0
@@ -103,14 +107,8 @@ class PseudoEllipticalNFW(HaloProfile):
 
     kernel = staticmethod(pe_nfw_kernel)
 
-    def kernel_inputs(self, params, geometry):
-        theta_s, kappa_s = nfw_scales(params["m200"], params["c200"], geometry)
-        eps = np.asarray(params["ellipticity"], dtype=float)
-        t = np.deg2rad(np.asarray(params["angle"], dtype=float))
-        return kernel_columns(
-            params["x"], params["y"], kappa_s, 1.0 / theta_s**2, 1.0 - eps, 1.0 + eps,
-            np.cos(t), np.sin(t), np.cos(2.0 * t), np.sin(2.0 * t),
-        )  # fmt: skip
+    def kernel_constants(self, geometry):
+        return _constants(geometry)
 
     def kernel_aux(self):
         return radial.tables()
