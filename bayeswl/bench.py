@@ -158,7 +158,7 @@ def bench_models(quick: bool) -> dict:
         model = load_model(path)
         space = ModelSpace(model)
         like = _CountingLike(build_likelihood(space, cat))
-        settings = {**sampler_settings(model), "seed": 0}
+        settings = {**sampler_settings(model).model_dump(), "seed": 0}
         if quick:
             settings["nlive"] = max(50, settings["nlive"] // 4)
             settings["queue_size"] = min(settings["queue_size"], settings["nlive"])
@@ -211,7 +211,7 @@ def bench_fit(quick: bool) -> dict:
     from .sampling import run_nested
 
     _, model, space, like = _baseline()
-    shipped = sampler_settings(model)
+    shipped = sampler_settings(model).model_dump()
     if quick:
         shipped["nlive"] = max(50, shipped["nlive"] // 2)
 

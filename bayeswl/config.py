@@ -56,7 +56,8 @@ def parse_yaml_text(text: str, *, source: str) -> dict:
     return data
 
 
-def _pydantic(cls: type[BaseModel], data: Any, *, source: str, prefix: str):
+def pydantic_validate(cls: type[BaseModel], data: Any, *, source: str, prefix: str):
+    """``cls`` validated from ``data``; the first error as one :class:`BayeswlInputError` line."""
     try:
         return cls.model_validate(data if data is not None else {})
     except ValidationError as exc:
@@ -235,7 +236,7 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
     if not halos_raw:
         raise BayeswlInputError("a field needs at least one halo", source=source, key="halos")
     halos = tuple(parse_field_halo(n, s, source=source) for n, s in halos_raw.items())
-    galaxies = _pydantic(GalaxySpec, data.get("galaxies"), source=source, prefix="galaxies")
+    galaxies = pydantic_validate(GalaxySpec, data.get("galaxies"), source=source, prefix="galaxies")
     if galaxies.n_expected < 1:
         raise BayeswlInputError(
             "the field has no galaxies (density × area < 1)",
@@ -243,7 +244,7 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
             key="galaxies.density",
             value=galaxies.density,
         )
-    contaminants = _pydantic(
+    contaminants = pydantic_validate(
         ContaminantSpec, data.get("contaminants"), source=source, prefix="contaminants"
     )
     return FieldConfig(
@@ -434,10 +435,10 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
         make_cosmology(data.get("cosmology"))
     except BayeswlInputError as exc:
         raise BayeswlInputError(str(exc), source=source) from None
-    likelihood = _pydantic(
+    likelihood = pydantic_validate(
         LikelihoodSpec, data.get("likelihood"), source=source, prefix="likelihood"
     )
-    sampler = _pydantic(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
+    sampler = pydantic_validate(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
     return ModelConfig(
         name=str(data.get("name", Path(source).stem)),
         halos=halos,

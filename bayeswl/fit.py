@@ -5,14 +5,13 @@ from __future__ import annotations
 import json
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from astropy.table import Table
 
 from . import __version__
 from .catalogue import file_sha256
-from .config import ModelConfig
+from .config import ModelConfig, SamplerSpec, pydantic_validate
 from .estimators import estimates
 from .likelihood import PriorTransform, build_likelihood
 from .model import ModelSpace
@@ -23,13 +22,16 @@ from .sampling import run_nested
 
 def sampler_settings(
     model: ModelConfig, *, seed: int | None = None, nlive: int | None = None
-) -> dict[str, Any]:
-    s = model.sampler.model_dump()
-    if seed is not None:
-        s["seed"] = int(seed)
-    if nlive is not None:
-        s["nlive"] = int(nlive)
-    return s
+) -> SamplerSpec:
+    """The model's sampler spec with command-line ``seed``/``nlive`` applied, validated like
+    the YAML (``--nlive 0`` is a one-line error, not a dynesty traceback)."""
+    updates = {k: v for k, v in (("seed", seed), ("nlive", nlive)) if v is not None}
+    if not updates:
+        return model.sampler
+    data = {**model.sampler.model_dump(), **updates}
+    if "nlive" in updates:  # a smaller live set takes a queue that fits it
+        data["queue_size"] = min(data["queue_size"], int(nlive))
+    return pydantic_validate(SamplerSpec, data, source="command line", prefix="")
 
 
 def corrected_evidence(logz: float, logzerr: float, space: ModelSpace) -> dict[str, float]:
@@ -96,11 +98,11 @@ def fit_catalogue(
         "model_yaml": model.text,
         "catalogue_path": str(catalogue_path or ""),
         "catalogue_sha256": file_sha256(catalogue_path) if catalogue_path else "",
-        "sampler_seed": int(settings["seed"]),
+        "sampler_seed": settings.seed,
         "catalogue_seed": int(table.meta.get("seed", -1)),
         "realisation": int(table.meta.get("realisation", -1)),
         "truth_json": json.dumps(truth),
-        "sampler_json": json.dumps(settings),
+        "sampler_json": json.dumps(settings.model_dump()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     attrs = {

@@ -16,6 +16,7 @@ import copy
 import sys
 import time
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,11 @@ import dynesty
 import numpy as np
 from dynesty.internal_samplers import RWalkSampler, SamplerReturn
 from dynesty.utils import get_random_generator
+
+from .config import SamplerSpec
+
+#: dynesty's own default number of random-walk steps (used when a spec sets walks: null)
+RWALK_DEFAULT_WALKS = 25
 
 
 @dataclass
@@ -159,10 +165,10 @@ class _InProcessPool:
         return map(fn, iterable)
 
 
-def _sampler_kwargs(settings: dict[str, Any], loglike=None, prior_transform=None) -> dict[str, Any]:
-    kw = {"bound": settings.get("bound", "multi"), "sample": settings.get("sample", "rwalk")}
+def _sampler_kwargs(spec: SamplerSpec, loglike=None, prior_transform=None) -> dict[str, Any]:
+    kw: dict[str, Any] = {"bound": spec.bound, "sample": spec.sample}
     # a queue longer than the live set would start most walks from stale live points
-    queue = min(int(settings.get("queue_size") or 1), int(settings.get("nlive", 250)))
+    queue = min(spec.queue_size, spec.nlive)
     batched = (
         kw["sample"] == "rwalk"
         and queue > 1
@@ -171,17 +177,17 @@ def _sampler_kwargs(settings: dict[str, Any], loglike=None, prior_transform=None
     )
     if batched:
         kw["sample"] = BatchedRandomWalk(
-            walks=int(settings.get("walks") or 25), loglike=loglike, transform=prior_transform
+            walks=spec.walks or RWALK_DEFAULT_WALKS, loglike=loglike, transform=prior_transform
         )
     if queue > 1:
         kw["pool"] = _InProcessPool(queue)
         kw["queue_size"] = queue
-    if settings.get("facc") is not None:
-        kw["facc"] = float(settings["facc"])
-    if settings.get("walks") is not None and kw["sample"] == "rwalk":
-        kw["walks"] = int(settings["walks"])
-    if settings.get("slices") is not None and kw["sample"] in ("slice", "rslice"):
-        kw["slices"] = int(settings["slices"])
+    if spec.facc is not None:
+        kw["facc"] = spec.facc
+    if spec.walks is not None and kw["sample"] == "rwalk":
+        kw["walks"] = spec.walks
+    if spec.slices is not None and kw["sample"] in ("slice", "rslice"):
+        kw["slices"] = spec.slices
     return kw
 
 
@@ -203,7 +209,7 @@ def run_nested(
     loglike,
     prior_transform,
     ndim: int,
-    settings: dict[str, Any],
+    settings: SamplerSpec | Mapping[str, Any],
     *,
     checkpoint_file: str | Path | None = None,
     resume: bool = False,
@@ -211,23 +217,22 @@ def run_nested(
 ) -> NestedRun:
     """Run static or dynamic nested sampling and collect the results.
 
-    ``settings`` keys: method (static|dynamic), nlive, bound, sample, walks, slices,
-    queue_size, dlogz, maxcall, seed, checkpoint_every [s]; for dynamic runs also nlive_batch,
-    maxbatch (a fixed number of batches; None: dynesty's stopping rule) and pfrac (the posterior
-    share of the batch weight, 1 = posterior only). ``progress=None`` shows dynesty's progress
-    bar only when stderr is a terminal.
+    ``settings``: a :class:`~bayeswl.config.SamplerSpec` (a mapping is validated into one, so
+    its defaults are the only ones): method (static|dynamic), nlive, bound, sample, walks,
+    slices, queue_size, facc, dlogz, maxcall, seed, checkpoint_every [s]; for dynamic runs also
+    nlive_batch, maxbatch (a fixed number of batches; None: dynesty's stopping rule) and pfrac
+    (the posterior share of the batch weight, 1 = posterior only). ``progress=None`` shows
+    dynesty's progress bar only when stderr is a terminal.
     """
-    method = settings.get("method", "static")
-    nlive = int(settings.get("nlive", 250))
-    dlogz = float(settings.get("dlogz", 0.1))
-    maxcall = settings.get("maxcall")
+    spec = settings if isinstance(settings, SamplerSpec) else SamplerSpec.model_validate(settings)
+    method, nlive, dlogz, maxcall = spec.method, spec.nlive, spec.dlogz, spec.maxcall
     if progress is None:
         progress = sys.stderr.isatty()
-    rstate = np.random.default_rng(int(settings.get("seed", 0)))
+    rstate = np.random.default_rng(spec.seed)
     ckpt = None if checkpoint_file is None else str(checkpoint_file)
-    every = float(settings.get("checkpoint_every", 60.0))
+    every = spec.checkpoint_every
     t0 = time.process_time()
-    kwargs = _sampler_kwargs(settings, loglike, prior_transform)
+    kwargs = _sampler_kwargs(spec, loglike, prior_transform)
     resumed = resume and ckpt is not None and Path(ckpt).exists()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -260,10 +265,10 @@ def run_nested(
                 sampler = dynesty.DynamicNestedSampler(
                     loglike, prior_transform, ndim, nlive=nlive, rstate=rstate, **kwargs
                 )
-            maxbatch = settings.get("maxbatch")
+            maxbatch = spec.maxbatch
             dyn = {
-                "nlive_batch": int(settings.get("nlive_batch") or nlive),
-                "wt_kwargs": {"pfrac": float(settings.get("pfrac", 0.8))},
+                "nlive_batch": spec.nlive_batch or nlive,
+                "wt_kwargs": {"pfrac": spec.pfrac},
                 "maxbatch": None if maxbatch is None else int(maxbatch),
                 "use_stop": maxbatch is None,
             }
@@ -288,7 +293,7 @@ def run_nested(
         niter=int(res.niter),
         runtime_s=time.process_time() - t0,
         method=method,
-        settings=dict(settings),
+        settings=spec.model_dump(),
     )
     if resumed:
         run.settings["resumed"] = True

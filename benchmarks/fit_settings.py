@@ -131,7 +131,7 @@ def main() -> None:
     like = build_likelihood(space, cat)
     transform = PriorTransform(space)
     idx = [space.names.index(n) for n in POSITIONS]
-    base = sampler_settings(model)
+    base = sampler_settings(model).model_dump()
     ref_set = {**base, "method": "static", "nlive": 500 if a.quick else 2000, "walks": 50,
                "queue_size": 50, "seed": 99}  # fmt: skip
     ref = _fit(space, like, ref_set, idx)
