@@ -12,8 +12,6 @@ temporary file that is renamed into place, so a crash never leaves a half-writte
 
 from __future__ import annotations
 
-import hashlib
-import os
 import warnings
 from pathlib import Path
 
@@ -23,24 +21,22 @@ from astropy.io import fits
 from astropy.table import Table
 
 from .errors import BayeswlInputError
+from .fileio import atomic_path, file_sha256  # noqa: F401  (file_sha256: re-exported)
 
 COLUMNS = ("x", "y", "z", "e1", "e2", "e1_int", "e2_int", "kappa", "g1", "g2", "member")
 REQUIRED_FOR_FIT = ("x", "y", "e1", "e2")
 HDF5_PATH = "catalogue"
 
 
-def atomic_target(path: Path) -> Path:
-    """A temporary sibling of ``path`` to write to before :func:`os.replace`."""
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
 def write_catalogue(table: Table, path: str | Path) -> Path:
     """Write ``table`` to ``path`` (.h5/.hdf5 or .fits/.fit) atomically."""
     path = Path(path)
     suffix = path.suffix.lower()
-    tmp = atomic_target(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
+    if suffix not in (".h5", ".hdf5", ".fits", ".fit"):
+        raise BayeswlInputError(
+            "unknown catalogue format; use .h5 or .fits", key="--out", value=str(path)
+        )
+    with atomic_path(path) as tmp:
         if suffix in (".h5", ".hdf5"):
             table.write(tmp, format="hdf5", path=HDF5_PATH, serialize_meta=True, overwrite=True)
         elif suffix in (".fits", ".fit"):
@@ -50,14 +46,6 @@ def write_catalogue(table: Table, path: str | Path) -> Path:
             meta = yaml.safe_dump(plain(dict(table.meta)), sort_keys=False)
             hdus.append(fits.BinTableHDU(Table({"yaml": [meta]}), name="META"))
             hdus.writeto(tmp, overwrite=True)
-        else:
-            raise BayeswlInputError(
-                "unknown catalogue format; use .h5 or .fits", key="--out", value=str(path)
-            )
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 
@@ -109,14 +97,6 @@ def validate_catalogue(table: Table, *, source: str) -> None:
             key="e1,e2",
             value=float(e[i]),
         )
-
-
-def file_sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def plain(obj, *, nonfinite_to_none: bool = False):

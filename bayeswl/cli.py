@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -59,6 +60,11 @@ def _cmd_fit(a) -> int:
     from .config import load_model
     from .fit import fit_catalogue
 
+    for given, what in ((a.catalogue, "catalogue"), (a.model, "model file")):
+        if Path(a.out).resolve() == Path(given).resolve():
+            raise BayeswlInputError(
+                f"--out would overwrite the {what}", key="--out", value=a.out, source="command line"
+            )
     table = read_catalogue(a.catalogue)
     model = load_model(a.model)
     res = fit_catalogue(
@@ -219,6 +225,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="likelihood form of every model (default: each model's own, exact when unset)",
     )
     s.add_argument("--keep-catalogues", action="store_true")
+    s.add_argument(
+        "--restart",
+        action="store_true",
+        help="the run's inputs changed: move the old results to superseded/ and start over",
+    )
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_batch)
 
@@ -264,10 +275,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if getattr(args, "workers", None) is not None and args.workers < 1:
+            raise BayeswlInputError(
+                "must be a positive integer", source="command line", key="--workers",
+                value=args.workers,
+            )  # fmt: skip
         return int(args.func(args) or 0)
     except BayeswlInputError as exc:
         print(f"bayeswl: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `bayeswl summary --json | head`: the reader left, not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ from .profiles import get_profile
 from .units import to_value
 
 MACCIO08 = "maccio08"
+#: the largest simulated catalogue (memory: K × N arrays in the likelihood)
+MAX_GALAXIES = 1e6
 
 
 class _Strict(BaseModel):
@@ -35,15 +37,36 @@ def read_yaml(path: str | Path) -> dict:
     """A YAML mapping from ``path``; a missing file, bad syntax or non-mapping is one error line."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise BayeswlInputError(
+            f"not UTF-8 text (byte {exc.start}: {exc.object[exc.start : exc.start + 1]!r})",
+            source=str(p),
+        ) from None
     except OSError as exc:
         raise BayeswlInputError(f"cannot read: {exc.strerror}", source=str(p)) from None
     return parse_yaml_text(text, source=str(p))
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml's safe loader, refusing a mapping that repeats a key (YAML says keys are unique;
+    PyYAML would silently keep the last, e.g. drop the first of two halos of one name)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 def parse_yaml_text(text: str, *, source: str) -> dict:
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -99,7 +122,7 @@ class RedshiftSpec(_Strict):
 
 
 class GalaxySpec(_Strict):
-    density: float = Field(80.0, gt=0, description="background galaxies per arcmin²")
+    density: float = Field(80.0, gt=0, le=10_000, description="background galaxies per arcmin²")
     field_size: float = Field(200.0, gt=0, description="side of the square field [arcsec]")
     poisson: bool = False
     sigma_int: float = Field(0.3, ge=0, lt=1)
@@ -113,6 +136,14 @@ class GalaxySpec(_Strict):
     @property
     def n_expected(self) -> float:
         return self.density * (self.field_size / 60.0) ** 2
+
+    @model_validator(mode="after")
+    def _bounded_catalogue(self):
+        if self.n_expected > MAX_GALAXIES:
+            raise ValueError(
+                f"{self.n_expected:.3g} galaxies (density × area) exceed {MAX_GALAXIES:.0e}"
+            )
+        return self
 
 
 class ContaminantSpec(_Strict):
@@ -287,7 +318,7 @@ class LikelihoodSpec(_Strict):
 
 class SamplerSpec(_Strict):
     method: Literal["static", "dynamic"] = "static"
-    nlive: int = Field(200, ge=10)
+    nlive: int = Field(200, ge=10, le=100_000)
     bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
     sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
     walks: int | None = Field(40, ge=1)
@@ -431,6 +462,8 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
                 )
         statements.append(st)
     z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
+    if not 0 < z_lens < 10:
+        raise BayeswlInputError("must lie in (0, 10)", source=source, key="z_lens", value=z_lens)
     try:
         make_cosmology(data.get("cosmology"))
     except BayeswlInputError as exc:
@@ -439,6 +472,13 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
         LikelihoodSpec, data.get("likelihood"), source=source, prefix="likelihood"
     )
     sampler = pydantic_validate(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
+    if likelihood.z_source != "per_galaxy" and not float(likelihood.z_source) > z_lens:
+        raise BayeswlInputError(
+            f"sources must lie behind the lens (z_lens = {z_lens:g})",
+            source=source,
+            key="likelihood.z_source",
+            value=likelihood.z_source,
+        )
     return ModelConfig(
         name=str(data.get("name", Path(source).stem)),
         halos=halos,

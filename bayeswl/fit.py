@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -12,7 +13,9 @@ from astropy.table import Table
 from . import __version__
 from .catalogue import file_sha256
 from .config import ModelConfig, SamplerSpec, pydantic_validate
+from .errors import BayeswlInputError
 from .estimators import estimates
+from .fileio import sha256_of, write_text_atomic
 from .likelihood import PriorTransform, build_likelihood
 from .model import ModelSpace
 from .polish import polish_maximum
@@ -34,9 +37,11 @@ def sampler_settings(
     return pydantic_validate(SamplerSpec, data, source="command line", prefix="")
 
 
-def corrected_evidence(logz: float, logzerr: float, space: ModelSpace) -> dict[str, float]:
+def corrected_evidence(
+    logz: float, logzerr: float, space: ModelSpace, volume: tuple[float, float] | None = None
+) -> dict[str, float]:
     """ln Z under the statement-truncated prior: ln Z_sampler − ln V (errors in quadrature)."""
-    log_v, log_v_err = space.log_prior_volume()
+    log_v, log_v_err = space.log_prior_volume() if volume is None else volume
     return {
         "logz": logz - log_v,
         "logzerr": float(np.hypot(logzerr, log_v_err)),
@@ -68,16 +73,32 @@ def fit_catalogue(
 ) -> FitResult:
     """Fit ``model`` to ``table``; write the result to ``out`` if given and return it.
 
-    With ``out``, a checkpoint ``out.ckpt`` is kept while the sampler runs, ``resume=True``
-    continues from it, and it is removed once the result file is complete.
+    With ``out``, a checkpoint ``out.ckpt`` is kept while the sampler runs, with its
+    fingerprint ``out.ckpt.json`` (model text, the likelihood's data, sampler settings, seed,
+    version). ``resume=True`` continues the checkpoint only if its fingerprint matches, and
+    refuses otherwise in one line without reading (unpickling) it. Both go once the result file
+    is complete.
     """
+    source = str(catalogue_path or "<catalogue>")
     space = ModelSpace(model)
     truth = dict(table.meta.get("truth") or {})
     if truth and check_truth:
         space.check_truth(truth)
-    loglike = build_likelihood(space, table, source=str(catalogue_path or "<catalogue>"))
+    cat_z = table.meta.get("z_lens")
+    if cat_z is not None and abs(float(cat_z) - model.z_lens) > 1e-9:
+        raise BayeswlInputError(
+            f"the catalogue was made for z_lens = {float(cat_z):g}",
+            source=model.source,
+            key="z_lens",
+            value=model.z_lens,
+        )
+    loglike = build_likelihood(space, table, source=source)
     settings = sampler_settings(model, seed=seed, nlive=nlive)
-    ckpt = None if out is None else Path(out).with_name(Path(out).name + ".ckpt")
+    volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
+    ckpt = None
+    if out is not None:
+        ckpt = Path(out).with_name(Path(out).name + ".ckpt")
+        resume = _check_resume(ckpt, fingerprint(model, loglike, settings), resume)
     run = run_nested(
         loglike,
         PriorTransform(space),
@@ -106,7 +127,7 @@ def fit_catalogue(
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     attrs = {
-        **corrected_evidence(run.logz, run.logzerr, space),
+        **corrected_evidence(run.logz, run.logzerr, space, volume),
         "information": run.information,
         "ncall": run.ncall,
         "niter": run.niter,
@@ -115,6 +136,7 @@ def fit_catalogue(
         "model_name": model.name,
         "n_galaxies": int(loglike.e.size),
         "likelihood_form": loglike.form,
+        "catalogue_data_sha256": catalogue_data_sha256(table),
         "logl_max_sampled": polished.logl_start,
         "logl_max_polished": polished.logl,
         "polish_nfev": polished.nfev,
@@ -136,6 +158,65 @@ def fit_catalogue(
     )
     if out is not None:
         write_result(out, result)
-        if ckpt is not None and ckpt.exists():
-            ckpt.unlink()
+        ckpt.unlink(missing_ok=True)
+        _fingerprint_path(ckpt).unlink(missing_ok=True)
     return result
+
+
+def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str, str]:
+    """What a checkpoint belongs to: hashes of the model text and of the likelihood's data
+    (positions, shapes, β, σ after every selection), the sampler settings, the version."""
+    arrays = [np.ascontiguousarray(np.broadcast_to(a, loglike.x.shape), dtype=float)
+              for a in (loglike.x, loglike.y, loglike.e.real, loglike.e.imag, loglike.beta,
+                        loglike.sigma)]  # fmt: skip
+    sampler = settings.model_dump(exclude={"checkpoint_every"})
+    return {
+        "model_sha256": sha256_of(model.text),
+        "data_sha256": sha256_of(*(a.tobytes() for a in arrays), str(loglike.form)),
+        "sampler": json.dumps(sampler, sort_keys=True),
+        "bayeswl_version": __version__,
+    }
+
+
+def catalogue_data_sha256(table: Table) -> str:
+    """A hash of the galaxies themselves (x, y, e1, e2 as float64): equal for two fits of the
+    same catalogue whatever its file or format, so Bayes factors can check it."""
+    cols = [np.ascontiguousarray(np.asarray(table[c], dtype=float)) for c in ("x", "y", "e1", "e2")]
+    return sha256_of(*(c.tobytes() for c in cols))
+
+
+def _fingerprint_path(ckpt: Path) -> Path:
+    return ckpt.with_name(ckpt.name + ".json")
+
+
+def _check_resume(ckpt: Path, fp: dict[str, str], resume: bool) -> bool:
+    """Whether to resume from ``ckpt``; writes the fingerprint of a fresh run."""
+    fp_path = _fingerprint_path(ckpt)
+    if resume and ckpt.exists():
+        try:
+            stored = json.loads(fp_path.read_text())
+        except (OSError, ValueError):
+            raise BayeswlInputError(
+                "checkpoint without a readable fingerprint; not resuming (and not unpickling) "
+                "it: rerun without --resume",
+                source=str(ckpt),
+            ) from None
+        changed = [k for k in fp if stored.get(k) != fp[k]]
+        if changed:
+            what = {
+                "model_sha256": "model",
+                "data_sha256": "catalogue or likelihood",
+                "sampler": "sampler settings or seed",
+                "bayeswl_version": "bayeswl version",
+            }
+            raise BayeswlInputError(
+                "the checkpoint belongs to another fit (different "
+                + ", ".join(what[k] for k in changed) + "); rerun without --resume",
+                source=str(ckpt),
+            )  # fmt: skip
+        return True
+    if resume:
+        print(f"bayeswl: no checkpoint {ckpt}; starting afresh", file=sys.stderr)
+    ckpt.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(fp_path, json.dumps(fp))
+    return False

@@ -274,12 +274,29 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
                 value="per_galaxy",
             )
         beta = space.geometry.beta(np.asarray(table["z"], dtype=float)[use])
+        if not np.any(beta > 0):
+            raise BayeswlInputError(
+                f"no galaxy lies behind the lens (z_lens = {space.config.z_lens:g})",
+                source=source,
+                key="z",
+            )
     else:
         beta = float(space.geometry.beta(float(spec.z_source)))
     sigma: np.ndarray | float = spec.sigma
-    if spec.use_shape_errors and "sigma_total" in table.colnames:
-        sigma = np.asarray(table["sigma_total"], dtype=float)[use]
-    elif spec.use_shape_errors and "sigma_e" in table.colnames:
-        sigma = np.hypot(spec.sigma_int, np.asarray(table["sigma_e"], dtype=float)[use])
+    for col in ("sigma_total", "sigma_e") if spec.use_shape_errors else ():
+        if col in table.colnames:
+            s = np.asarray(table[col], dtype=float)[use]
+            bad = ~(np.isfinite(s) & ((s > 0) if col == "sigma_total" else (s >= 0)))
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise BayeswlInputError(
+                    f"{int(bad.sum())} per-galaxy shape errors not finite and "
+                    f"{'> 0' if col == 'sigma_total' else '>= 0'} (first: row {i})",
+                    source=source,
+                    key=col,
+                    value=float(s[i]),
+                )
+            sigma = s if col == "sigma_total" else np.hypot(spec.sigma_int, s)
+            break
     cls = CompiledLikelihood if compiled_available(space) else ShearLikelihood
     return cls(space, x, y, e, beta, sigma)

@@ -8,7 +8,6 @@ attribute ``complete`` is set last, and :func:`load_result` refuses a file witho
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ import h5py
 import numpy as np
 
 from .errors import BayeswlInputError
+from .fileio import atomic_path
 
 FORMAT = "bayeswl-result"
 FORMAT_VERSION = 1
@@ -37,6 +37,7 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("method", "attr", "static or dynamic"),
     ("model_name", "attr", "name of the fitted model"),
     ("likelihood_form", "attr", "exact (probability of the observed shapes) or option7"),
+    ("catalogue_data_sha256", "attr", "sha256 of the catalogue's x, y, e1, e2 (float64)"),
     ("logl_max_sampled", "attr", "highest ln L among the samples (the ml estimate)"),
     ("logl_max_polished", "attr", "ln L at ml_polished (>= logl_max_sampled)"),
     ("polish_nfev", "attr", "likelihood calls of the Nelder-Mead polish"),
@@ -114,29 +115,22 @@ class FitResult:
 def write_result(path: str | Path, result: FitResult) -> Path:
     """Write ``result`` to ``path`` atomically (temporary sibling, then rename)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["complete"] = False
-            for k, v in result.attrs.items():
-                f.attrs[k] = v
-            f.create_dataset("param_names", data=np.array(result.param_names, dtype="S"))
-            for k, v in result.samples.items():
-                f.create_dataset(f"samples/{k}", data=v, compression="gzip", shuffle=True)
-            for k, v in result.estimates.items():
-                f.create_dataset(f"estimates/{k}", data=v)
-            f.create_dataset("truth", data=result.truth)
-            g = f.create_group("provenance")
-            for k, v in result.provenance.items():
-                g.attrs[k] = v
-            f.attrs["complete"] = True
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["complete"] = False
+        for k, v in result.attrs.items():
+            f.attrs[k] = v
+        f.create_dataset("param_names", data=np.array(result.param_names, dtype="S"))
+        for k, v in result.samples.items():
+            f.create_dataset(f"samples/{k}", data=v, compression="gzip", shuffle=True)
+        for k, v in result.estimates.items():
+            f.create_dataset(f"estimates/{k}", data=v)
+        f.create_dataset("truth", data=result.truth)
+        g = f.create_group("provenance")
+        for k, v in result.provenance.items():
+            g.attrs[k] = v
+        f.attrs["complete"] = True
     result.path = path
     return path
 

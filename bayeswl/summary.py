@@ -61,6 +61,19 @@ def format_summary(s: dict) -> str:
 
 
 def compare(a: FitResult, b: FitResult) -> dict:
+    """ln B of A over B; refused (one line) when the two fits saw different galaxies or used
+    different likelihood forms, where a ratio of evidences means nothing."""
+    from .errors import BayeswlInputError
+
+    for attr, what in (("catalogue_data_sha256", "different catalogues"),
+                       ("likelihood_form", "different likelihood forms")):  # fmt: skip
+        va, vb = a.attrs.get(attr), b.attrs.get(attr)
+        if va is not None and vb is not None and va != vb:
+            raise BayeswlInputError(
+                f"the two fits used {what}: no Bayes factor between them",
+                source=f"{getattr(a, 'path', '')} vs {getattr(b, 'path', '')}",
+                key=attr,
+            )
     ln_b, err = bayes_factor(a.logz, a.logzerr, b.logz, b.logzerr)
     return {
         "A": a.attrs.get("model_name"),

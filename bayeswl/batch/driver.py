@@ -25,22 +25,28 @@ def run_batch(
     progress: bool | None = None,
     keep_catalogues: bool = False,
     nlive: int | None = None,
+    restart: bool = False,
 ) -> dict:
-    """Run the tasks of ``run`` not yet done in ``out``; return done/failed/total counts."""
+    """Run the tasks of ``run`` not yet done in ``out``; return done/failed/total counts.
+
+    A rerun in ``out`` must have the same effective inputs where it overlaps (``restart``
+    sets the old results aside instead); more grid points extend the study.
+    """
     store = RunStore(out)
-    store.open(run.text, run.source)
     tasks = {t.key: t for t in make_tasks(run)}
-    return run_tasks(
-        store,
-        list(tasks),
-        execute,
-        lambda key: task_payload(run, tasks[key], keep_catalogue=keep_catalogues, nlive=nlive),
-        workers=workers,
-        dask=dask,
-        scheduler=scheduler,
-        progress=progress,
-        desc=run.name,
-    )
+    with store.locked():
+        store.open(run.text, run.source, inputs=run.effective_inputs(nlive=nlive), restart=restart)
+        return run_tasks(
+            store,
+            list(tasks),
+            execute,
+            lambda key: task_payload(run, tasks[key], keep_catalogue=keep_catalogues, nlive=nlive),
+            workers=workers,
+            dask=dask,
+            scheduler=scheduler,
+            progress=progress,
+            desc=run.name,
+        )
 
 
 def run_tasks(
@@ -56,8 +62,14 @@ def run_tasks(
     desc: str = "",
 ) -> dict:
     """Run ``fn(make_payload(key))`` for every key without a result; store each outcome."""
+    with store.locked():
+        return _run_locked(store, keys, fn, make_payload, workers=workers, dask=dask,
+                           scheduler=scheduler, progress=progress, desc=desc)  # fmt: skip
+
+
+def _run_locked(store, keys, fn, make_payload, *, workers, dask, scheduler, progress, desc):
     store.register_tasks(keys)
-    pending = [k for k in keys if not store.is_done(k)]
+    pending = [k for k in keys if not store.verify(k)]
     if progress is None:
         progress = sys.stderr.isatty()
     failed = 0
@@ -80,7 +92,13 @@ def run_tasks(
                             write_catalogue(
                                 outcome["catalogue"], store.catalogue_path(outcome["catalogue_key"])
                             )
-                        write_result(store.result_path(key), outcome["result"])
+                        try:
+                            write_result(store.result_path(key), outcome["result"])
+                        except OSError as exc:  # e.g. a read-only results folder: go on
+                            failed += 1
+                            store.record_failure(key, f"cannot write the result: {exc}", "")
+                            bar.update(1)
+                            continue
                         store.clear_failure(key)
                     else:
                         failed += 1
@@ -107,6 +125,7 @@ def run_batch_cli(a) -> int:
         progress=False if a.quiet else None,
         keep_catalogues=a.keep_catalogues,
         nlive=a.nlive,
+        restart=a.restart,
     )
     print(
         f"{a.out}: {summary['done']}/{summary['total']} tasks done "

@@ -11,6 +11,7 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import BayeswlInputError
 from .tasks import pin_threads
@@ -27,24 +28,65 @@ class SerialExecutor:
         pass
 
 
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=pin_threads
+    )
+
+
 class ProcessExecutor:
-    """A pool of fresh (spawned) processes, one single-threaded fit each."""
+    """A pool of fresh (spawned) processes, one single-threaded fit each.
+
+    A worker that dies (an out-of-memory kill, a segfault) breaks the whole pool: the driver
+    then starts a new pool and resubmits every unfinished task; a task that was unfinished at
+    two breaks runs alone in a pool of its own, and if that one dies too it is returned as a
+    failure (``ok: False``, cause stated), so the other tasks finish.
+    """
 
     name = "processes"
 
     def __init__(self, workers: int):
         self.workers = workers
-        self.pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=pin_threads
-        )
+        self.pool = _pool(workers)
 
     def run(self, fn, payloads):
-        futures = [self.pool.submit(fn, p) for p in payloads]
-        for f in as_completed(futures):
-            yield f.result()
+        pending = dict(enumerate(payloads))
+        breaks: dict[int, int] = {}
+        while pending:
+            for i in [i for i in pending if breaks.get(i, 0) >= 2]:
+                yield _run_alone(fn, pending.pop(i))
+            if not pending:
+                break
+            futures = {self.pool.submit(fn, p): i for i, p in pending.items()}
+            try:
+                for f in as_completed(futures):
+                    out = f.result()
+                    del pending[futures[f]]
+                    yield out
+            except BrokenProcessPool:
+                for i in pending:
+                    breaks[i] = breaks.get(i, 0) + 1
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                self.pool = _pool(self.workers)
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_alone(fn, payload: dict) -> dict:
+    pool = _pool(1)
+    try:
+        return pool.submit(fn, payload).result()
+    except BrokenProcessPool:
+        return {
+            "key": payload.get("key", "?"),
+            "ok": False,
+            "error": "the worker process died running this task, twice (killed, e.g. by the "
+            "out-of-memory killer, or crashed)",
+            "traceback": "",
+        }
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 class DaskExecutor:

@@ -16,6 +16,8 @@ Priors are never re-centred there (a prior that moves with the truth is not a pr
 from __future__ import annotations
 
 import copy
+import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,6 +129,11 @@ class RunSpec:
         """A smaller grid of the same study (command-line ``--realisations`` etc.)."""
         out = copy.copy(self)
         if realisations is not None:
+            if realisations < 1:
+                raise BayeswlInputError(
+                    "must be a positive integer", source="command line", key="--realisations",
+                    value=realisations,
+                )  # fmt: skip
             out.realisations = int(realisations)
         if masses is not None:
             out.masses = [float(m) for m in masses]
@@ -140,6 +147,32 @@ class RunSpec:
                     value=unknown[0],
                 )
             out.configs = {c: self.configs[c] for c in configs}
+        return out
+
+    def effective_inputs(self, *, nlive: int | None = None) -> dict[str, str]:
+        """A hash of every input a task of each part of the study depends on (see
+        :meth:`bayeswl.batch.store.RunStore.open`)."""
+        from ..fileio import sha256_of
+
+        def h(obj) -> str:
+            return sha256_of(json.dumps(obj, sort_keys=True, default=str))
+
+        out = {
+            "seed and grid rules": h(
+                [
+                    self.seed,
+                    self.mass_ratio,
+                    self.recentre_priors,
+                    {k: str(v) for k, v in (self.calibration or {}).items()},
+                    self.calibration is None,
+                ]
+            ),  # fmt: skip
+            "--nlive": h(nlive),
+        }
+        for c, over in self.configs.items():
+            out[f"configs.{c} (with the field)"] = h([self.field, over])
+        for m, d in self.models.items():
+            out[f"models.{m}"] = h(d)
         return out
 
     def with_likelihood_form(self, form: str | None) -> RunSpec:
@@ -200,6 +233,22 @@ class RunSpec:
         )
 
 
+_SAFE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]{0,99}$")
+
+
+def safe_name(name: str, *, source: str, key: str) -> str:
+    """A configuration or model name, which becomes a folder of the run directory: letters,
+    digits and ``. _ + -``, not starting with a dot (no ``..``, no ``/``, no absolute path)."""
+    if not _SAFE.match(name):
+        raise BayeswlInputError(
+            "a name must be letters, digits and . _ + - (it names a folder of the run)",
+            source=source,
+            key=key,
+            value=name,
+        )
+    return name
+
+
 def _resolve(base: Path, p: str) -> Path:
     q = Path(p)
     return q if q.is_absolute() else (base / q)
@@ -225,6 +274,25 @@ def load_run(path: str | Path) -> RunSpec:
         raise BayeswlInputError(
             "expected a mapping of name → overrides", source=src, key="configs", value=configs
         )
+    configs = {str(k): ({} if v is None else v) for k, v in configs.items()}
+    for name, over in configs.items():
+        safe_name(name, source=src, key=f"configs.{name}")
+        if not isinstance(over, dict):
+            raise BayeswlInputError(
+                "expected a mapping of overrides", source=src, key=f"configs.{name}", value=over
+            )
+    mass_ratio = data.get("mass_ratio", 0.1)
+    if (
+        isinstance(mass_ratio, bool)
+        or not isinstance(mass_ratio, int | float)
+        or not (0 < float(mass_ratio) < 1)
+    ):
+        raise BayeswlInputError(
+            "a number in (0, 1)", source=src, key="mass_ratio", value=mass_ratio
+        )
+    recentre = data.get("recentre_priors", True)
+    if not isinstance(recentre, bool):
+        raise BayeswlInputError("true or false", source=src, key="recentre_priors", value=recentre)
     masses = data.get("masses", [0.0]) if calibration_raw is not None else data["masses"]
     if not isinstance(masses, list) or not masses:
         raise BayeswlInputError("expected a non-empty list", source=src, key="masses", value=masses)
@@ -236,6 +304,8 @@ def load_run(path: str | Path) -> RunSpec:
         ) from None
     models = {}
     mlist = data["models"] if isinstance(data["models"], list) else [data["models"]]
+    if not mlist:
+        raise BayeswlInputError("a run needs at least one model", source=src, key="models")
     for i, m in enumerate(mlist):
         mp = _resolve(base, m)
         md = read_yaml(mp)
@@ -243,6 +313,11 @@ def load_run(path: str | Path) -> RunSpec:
         if data.get("sampler"):
             md = deep_merge(md, {"sampler": data["sampler"]})
         name = str(md.get("name", mp.stem))
+        safe_name(name, source=src, key=f"models[{i}].name")
+        if name in models:
+            raise BayeswlInputError(
+                "two models of the run share this name", source=src, key=f"models[{i}]", value=name
+            )
         model_from_dict(md, source=f"{src} [models[{i}] = {m}]")  # validate now
         models[name] = md
     seed = data.get("seed", 0)
@@ -263,7 +338,7 @@ def load_run(path: str | Path) -> RunSpec:
                 source=src,
                 key="masses",
             )
-        if data.get("recentre_priors"):
+        if "recentre_priors" in data and recentre:
             raise BayeswlInputError(
                 "a calibration run cannot re-centre priors on the truth it drew",
                 source=src,
@@ -277,10 +352,10 @@ def load_run(path: str | Path) -> RunSpec:
         field=field_d,
         configs=configs,
         masses=masses,
-        mass_ratio=float(data.get("mass_ratio", 0.1)),
+        mass_ratio=float(mass_ratio),
         realisations=nreal,
         models=models,
-        recentre_priors=calibration is None and bool(data.get("recentre_priors", True)),
+        recentre_priors=calibration is None and recentre,
         source=src,
         text=path.read_text(),
         base_dir=base,
