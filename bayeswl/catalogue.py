@@ -49,44 +49,78 @@ def write_catalogue(table: Table, path: str | Path) -> Path:
     return path
 
 
+_ASCII = {".csv": "ascii.csv", ".ecsv": "ascii.ecsv"}
+
+
+def _sniff(path: Path) -> str:
+    """The catalogue's format from its first bytes (a suffix can lie), else from the suffix."""
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+    if head.startswith(b"\x89HDF"):
+        return "hdf5"
+    if head.startswith(b"SIMPLE"):
+        return "fits"
+    fmt = _ASCII.get(path.suffix.lower())
+    if fmt is None:
+        raise BayeswlInputError(
+            "unknown catalogue format: HDF5, FITS, CSV (.csv) or ECSV (.ecsv)", source=str(path)
+        )
+    return fmt
+
+
 def read_catalogue(path: str | Path) -> Table:
-    """Read a catalogue written by :func:`write_catalogue` and check it can be fitted."""
+    """Read a catalogue (HDF5 or FITS as :func:`write_catalogue` writes them, or CSV/ECSV with
+    the same columns) and check that it can be fitted; every problem is one line."""
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise BayeswlInputError("no such catalogue file", source=str(path))
-    suffix = path.suffix.lower()
+    fmt = _sniff(path)
     try:
-        if suffix in (".h5", ".hdf5"):
+        if fmt == "hdf5":
             table = Table.read(path, format="hdf5", path=HDF5_PATH)
-        else:
+        elif fmt == "fits":
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 table = Table.read(path, hdu=1)
                 with fits.open(path) as hdul:
                     if "META" in hdul:
                         table.meta = yaml.safe_load(hdul["META"].data["yaml"][0])
-    except (OSError, KeyError, ValueError) as exc:
-        raise BayeswlInputError(f"cannot read catalogue: {exc}", source=str(path)) from None
+        else:
+            table = Table.read(path, format=fmt)
+    except Exception as exc:  # astropy raises many types for a file it cannot parse
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BayeswlInputError(
+            f"cannot read catalogue ({fmt}): {first}", source=str(path)
+        ) from None
     validate_catalogue(table, source=str(path))
     return table
 
 
 def validate_catalogue(table: Table, *, source: str) -> None:
-    """Raise a one-line error for an empty catalogue, missing columns or non-finite values."""
+    """Raise a one-line error for an empty catalogue, missing, non-numeric or multi-dimensional
+    columns, non-finite values, |e| >= 1, or truth metadata that is not halo → parameters."""
     for col in REQUIRED_FOR_FIT:
         if col not in table.colnames:
             raise BayeswlInputError("missing column", source=source, key=col)
     if len(table) == 0:
         raise BayeswlInputError("empty catalogue (no galaxies)", source=source)
-    for col in (*REQUIRED_FOR_FIT, *(c for c in ("z",) if c in table.colnames)):
-        bad = ~np.isfinite(np.asarray(table[col], dtype=float))
+    for col in (*REQUIRED_FOR_FIT, *(c for c in ("z", "sigma_e", "sigma_total")
+                                     if c in table.colnames)):  # fmt: skip
+        c = table[col]
+        if c.ndim != 1 or c.dtype.kind not in "biuf":
+            raise BayeswlInputError(
+                f"expected one number per galaxy, got {c.dtype} of shape {c.shape}",
+                source=source,
+                key=col,
+            )
+        bad = ~np.isfinite(np.asarray(c, dtype=float))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise BayeswlInputError(
                 f"{bad.sum()} non-finite value(s), first at row {i}",
                 source=source,
                 key=col,
-                value=float(table[col][i]),
+                value=float(c[i]),
             )
     e = np.hypot(np.asarray(table["e1"], float), np.asarray(table["e2"], float))
     if np.any(e >= 1):
@@ -96,6 +130,17 @@ def validate_catalogue(table: Table, *, source: str) -> None:
             source=source,
             key="e1,e2",
             value=float(e[i]),
+        )
+    truth = table.meta.get("truth")
+    if truth is not None and not (
+        isinstance(truth, dict)
+        and all(isinstance(v, dict) and "profile" in v for v in truth.values())
+    ):
+        raise BayeswlInputError(
+            "expected a mapping halo → {profile, parameters}",
+            source=source,
+            key="meta.truth",
+            value=str(truth)[:60],
         )
 
 

@@ -278,6 +278,13 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
     contaminants = pydantic_validate(
         ContaminantSpec, data.get("contaminants"), source=source, prefix="contaminants"
     )
+    if galaxies.redshift.kind == "fixed" and not galaxies.redshift.z > z_lens:
+        raise BayeswlInputError(
+            f"every source would lie in front of the lens (z_lens = {z_lens:g})",
+            source=source,
+            key="galaxies.redshift.z",
+            value=galaxies.redshift.z,
+        )
     return FieldConfig(
         name=str(data.get("name", Path(source).stem)),
         seed=seed,

@@ -149,22 +149,25 @@ class ModelSpace:
         """
         if not self.config.statements:
             return 0.0, 0.0
+        frac = None
         if len(self.config.statements) == 1:
             st: Statement = self.config.statements[0]
             a, b = self.prior_of(st.left), self.prior_of(st.right)
             if type(a) is Uniform and type(b) is Uniform and st.op in (">", ">="):
-                return float(np.log(uniform_pair_probability(a, b))), 0.0
+                frac, err = uniform_pair_probability(a, b), 0.0
             if type(a) is Uniform and type(b) is Uniform and st.op in ("<", "<="):
-                return float(np.log(uniform_pair_probability(b, a))), 0.0
-        rng = np.random.default_rng(seed)
-        frac = float(self.allowed(self.transform(rng.uniform(size=(n_mc, self.ndim)))).mean())
+                frac, err = uniform_pair_probability(b, a), 0.0
+        if frac is None:
+            rng = np.random.default_rng(seed)
+            frac = float(self.allowed(self.transform(rng.uniform(size=(n_mc, self.ndim)))).mean())
+            err = float(np.sqrt((1 - frac) / (frac * n_mc))) if frac > 0 else 0.0
         if frac == 0.0:
             raise BayeswlInputError(
                 "the statements exclude the whole prior",
                 source=self.config.source,
                 key="statements",
             )
-        return float(np.log(frac)), float(np.sqrt((1 - frac) / (frac * n_mc)))
+        return float(np.log(frac)), err
 
     def check_truth(self, truth: dict[str, dict]) -> None:
         """Raise if a true value (from a simulated catalogue) lies outside its prior's support."""

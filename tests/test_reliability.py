@@ -313,3 +313,61 @@ def test_rerun_with_other_inputs_is_refused_unless_restarted(files, tmp_path):
     # --restart sets the old results aside, then runs the new study
     s = run_batch(load_run(p2), out, workers=1, progress=False, restart=True)
     assert s["ran"] == 1 and len(list((out / "superseded").rglob("r*.h5"))) == 2
+
+
+def test_catalogue_formats_and_bad_columns(files, tmp_path, capsys):
+    from astropy.table import Table
+
+    t = read_catalogue(files / "cat.h5")
+    keep = Table({c: t[c] for c in ("x", "y", "e1", "e2")})
+    keep.write(tmp_path / "c.csv", format="ascii.csv")
+    keep.write(tmp_path / "c.ecsv")
+    keep.write(tmp_path / "h5.fits", format="hdf5", path="catalogue")  # HDF5 named .fits
+    for name in ("c.csv", "c.ecsv", "h5.fits"):
+        assert len(read_catalogue(tmp_path / name)) == len(t)
+    bad = keep.copy()
+    bad["e1"] = ["a"] * len(bad)
+    bad.write(tmp_path / "str.ecsv")
+    with pytest.raises(BayeswlInputError, match="e1: expected one number per galaxy"):
+        read_catalogue(tmp_path / "str.ecsv")
+    bad = keep.copy()
+    bad["x"] = np.ones((len(bad), 2))
+    bad.write(tmp_path / "twod.ecsv")
+    with pytest.raises(BayeswlInputError, match="x: expected one number per galaxy"):
+        read_catalogue(tmp_path / "twod.ecsv")
+    bad = keep.copy()
+    bad.meta["truth"] = "garbage"
+    bad.write(tmp_path / "truth.ecsv")
+    with pytest.raises(BayeswlInputError, match="meta.truth"):
+        read_catalogue(tmp_path / "truth.ecsv")
+    (tmp_path / "c.txt").write_text("x y\n1 2\n")
+    with pytest.raises(BayeswlInputError, match="unknown catalogue format"):
+        read_catalogue(tmp_path / "c.txt")
+
+
+def test_field_with_every_source_in_front_of_the_lens():
+    with pytest.raises(BayeswlInputError, match="galaxies.redshift.z"):
+        field_from_dict({**FIELD, "galaxies": {"redshift": {"kind": "fixed", "z": 0.5}}})
+
+
+def test_statements_excluding_the_whole_prior_fail_before_sampling(files, tmp_path, capsys):
+    (tmp_path / "m.yaml").write_text(
+        "halos:\n"
+        "  h: {profile: sis, x: 'uniform(-5, 5)', y: 'fixed(0)', m200: 'uniform(7e14, 9e14)'}\n"
+        "  g: {profile: sis, x: 'fixed(30)', y: 'fixed(0)', m200: 'uniform(1e15, 2e15)'}\n"
+        "statements: [h.m200 > g.m200]\n"
+        "sampler: {nlive: 20, queue_size: 10}\n"
+    )
+    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", tmp_path / "m.yaml",
+                   "--out", tmp_path / "f.h5", "--quiet")  # fmt: skip
+    _one_line_error(rc, err, "statements exclude the whole prior")
+    assert not (tmp_path / "f.h5.ckpt").exists()
+
+
+def test_garbage_manifest_in_an_output_folder(files, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.yaml").write_text(": : [unbalanced\n")
+    with pytest.raises(BayeswlInputError, match="not a bayeswl run manifest"):
+        run_batch(load_run(_run_file(tmp_path, files)), out, workers=1, progress=False)
+    assert (out / "run.yaml").read_text() == ": : [unbalanced\n"

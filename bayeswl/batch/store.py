@@ -93,7 +93,10 @@ class RunStore:
         ``inputs`` (real-data runs) the run text must be the same.
         """
         man = self.root / MANIFEST
-        old = (yaml.safe_load(man.read_text()) or {}) if man.exists() else None
+        try:
+            old = (yaml.safe_load(man.read_text()) or {}) if man.exists() else None
+        except (yaml.YAMLError, UnicodeDecodeError):
+            old = "unreadable"
         if old is not None and not isinstance(old, dict):
             raise BayeswlInputError("not a bayeswl run manifest; use a new --out", source=str(man))
         if old is not None:
