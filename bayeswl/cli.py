@@ -166,7 +166,10 @@ def _cmd_bench(a) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="bayeswl", description=__doc__)
+    p.add_argument("--version", action="version", version=f"bayeswl {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="simulate a shear catalogue of a field")

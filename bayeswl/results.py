@@ -98,18 +98,45 @@ class FitResult:
         w = np.exp(lw - lw.max())
         return w / w.sum()
 
+    def effective_sample_size(self) -> float:
+        """Kish's ESS of the importance weights, (Σw)²/Σw²."""
+        w = self.weights()
+        return float(1.0 / np.sum(w * w))
+
     def to_arviz(self, *, seed: int = 0, n_draws: int | None = None):
-        """An arviz ``DataTree``: equal-weight posterior draws, ln L in ``sample_stats``."""
+        """An arviz ``DataTree`` with arviz's usual (chain, draw) dimensions: one chain of
+        ``n_draws`` equal-weight draws (default: the weights' effective sample size, so draws
+        are not mostly repeats), ln L in ``sample_stats``; the truth, units and the model in
+        the tree's attributes (JSON strings)."""
         from arviz_base import from_dict
 
         from .estimators import equal_weight_indices
 
-        idx = equal_weight_indices(self.samples["logwt"], seed, n_draws)
-        post = {n: self.samples["params"][idx, j] for j, n in enumerate(self.param_names)}
-        return from_dict(
-            {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx]}},
-            sample_dims=["sample"],
+        n = int(round(self.effective_sample_size())) if n_draws is None else int(n_draws)
+        idx = equal_weight_indices(self.samples["logwt"], seed, max(n, 1))
+        draws = self.samples["params"][idx]
+        post = {nm: draws[None, :, j] for j, nm in enumerate(self.param_names)}
+        dt = from_dict(
+            {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx][None, :]}}
         )
+        units = {nm: _UNITS.get(nm.split(".")[-1], "") for nm in self.param_names}
+        truth = {nm: float(t) for nm, t in zip(self.param_names, self.truth, strict=True)
+                 if np.isfinite(t)}  # fmt: skip
+        dt.attrs.update(
+            {
+                "truth_json": json.dumps(truth),
+                "units_json": json.dumps(units),
+                "model_name": str(self.attrs.get("model_name", "")),
+                "logz": float(self.logz),
+                "logzerr": float(self.logzerr),
+            }
+        )
+        return dt
+
+
+#: units of the parameters by their last name part (profiles' ``units`` agree)
+_UNITS = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": "", "ellipticity": "",
+          "angle": "deg"}  # fmt: skip
 
 
 def write_result(path: str | Path, result: FitResult) -> Path:

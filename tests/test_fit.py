@@ -169,7 +169,10 @@ def test_arviz_conversion(noisefree_fit):
     dt = noisefree_fit.to_arviz(seed=1)
     post = dt["posterior"]
     assert "sub1.y" in post.data_vars
-    s = az.summary(dt, kind="stats", sample_dims=["sample"])
+    assert post["sub1.y"].dims == ("chain", "draw")
+    assert post.sizes["draw"] == round(noisefree_fit.effective_sample_size())
+    assert json.loads(dt.attrs["truth_json"])["sub1.y"] == 49.0
+    s = az.summary(dt, kind="stats")  # arviz's defaults, no sample_dims needed
     w = noisefree_fit.weights()
     j = noisefree_fit.param_names.index("sub1.y")
     wmean = w @ noisefree_fit.samples["params"][:, j]

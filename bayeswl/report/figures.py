@@ -244,7 +244,7 @@ def pair_figure(res, out: Path, *, var_names: list[str] | None = None) -> Path:
 
     dt = res.to_arviz(seed=0)
     names = var_names or [n for n in res.param_names if n.endswith((".x", ".y"))]
-    pm = azp.plot_pair(dt, var_names=names, sample_dims=["sample"], backend="matplotlib")
+    pm = azp.plot_pair(dt, var_names=names, backend="matplotlib")
     pm.savefig(out)
     plt.close("all")
     return Path(out)
