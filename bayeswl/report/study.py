@@ -83,9 +83,14 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
 
 
 def _blocks(a, report, figs, summ) -> list[tuple]:
-    """The report as (kind, payload) blocks: h, p, table (header, rows), img (name, caption)."""
+    """The report as (kind, payload) blocks, one section function after another."""
+    return [blk for section in SECTIONS for blk in section(a, report, figs, summ)]
+
+
+def _intro_section(a, report, figs, summ) -> list[tuple]:
+    """Title and what the report rests on."""
     st = report["status"]
-    b: list[tuple] = [
+    return [
         ("h1", f"bayeswl report: {Path(report['run_dir']).name}"),
         (
             "p",
@@ -96,6 +101,11 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
             f"{a['cpu_s_median']:.1f} CPU-s per fit.",
         ),
     ]
+
+
+def _delta_section(a, report, figs, summ) -> list[tuple]:
+    """Position bias δ per halo, estimator and direction, with its figures."""
+    b: list[tuple] = []
     b.append(("h2", "Position bias δ (maximum likelihood)"))
     b.append(
         (
@@ -145,6 +155,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
         )
     )
     b.append(("img", ("delta_mean.png", "The same with the posterior-mean estimator.")))
+    return b
+
+
+def _bias_fit_section(a, report, figs, summ) -> list[tuple]:
+    """Constant vs mass-dependent bias fits, with their evidences."""
+    b: list[tuple] = []
     if "bias_fits" in a:
         b.append(("h2", "Constant vs mass-dependent bias"))
         rows = []
@@ -187,6 +203,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
                 ),
             )
         )
+    return b
+
+
+def _estimator_section(a, report, figs, summ) -> list[tuple]:
+    """Bias and scatter of every estimator."""
+    b: list[tuple] = []
     b.append(("h2", "Estimators"))
     rows = []
     for h in a["halos"]:
@@ -220,6 +242,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
         )
     )
     b.append(("img", ("estimators.png", "Bias of the ML, MAP, mean and median estimators.")))
+    return b
+
+
+def _calibration_section(a, report, figs, summ) -> list[tuple]:
+    """Coverage of the 68/95% intervals of the positions."""
+    b: list[tuple] = []
     b.append(("h2", "Calibration"))
     rows = [
         [
@@ -243,7 +271,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
             ),
         )
     )
-    b += _sbc_blocks(a["sbc"])
+    return b
+
+
+def _comparison_section(a, report, figs, summ) -> list[tuple]:
+    """Bayes factors: profile comparison, sub-halo detection."""
+    b: list[tuple] = []
     if a["profile_comparison"]:
         b.append(("h2", "Model comparison"))
         rows = []
@@ -299,6 +332,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
                     )
                 )
         b.append(("img", ("bayes_factors.png", "ln B per catalogue against mass.")))
+    return b
+
+
+def _forecast_section(a, report, figs, summ) -> list[tuple]:
+    """The sample-size forecast for a bulleticity detection."""
+    b: list[tuple] = []
     if a["forecast"].get("per_x"):
         f = a["forecast"]
         b.append(("h2", "How many clusters a bulleticity detection needs"))
@@ -323,6 +362,12 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
             )
         )
         b.append(("img", ("forecast.png", "Error in the mean against N (the paper's Fig. 10).")))
+    return b
+
+
+def _one_fit_section(a, report, figs, summ) -> list[tuple]:
+    """One fit in detail: posterior figures and the arviz summary."""
+    b: list[tuple] = []
     b.append(("h2", f"One fit: {report['first_fit']['key']}"))
     b.append(
         (
@@ -349,8 +394,9 @@ def _blocks(a, report, figs, summ) -> list[tuple]:
     return b
 
 
-def _sbc_blocks(sbc: dict) -> list[tuple]:
+def _sbc_section(a, report, figs, summ) -> list[tuple]:
     """Simulation-based calibration: coverage at 50/68/95% and rank uniformity per parameter."""
+    sbc = a["sbc"]
     if not sbc["parameters"]:
         return []
     if sbc["prior_draws"]:
@@ -391,6 +437,21 @@ def _sbc_blocks(sbc: dict) -> list[tuple]:
         ),
         ("img", ("sbc_ranks.png", "Rank (PIT) histograms; grey: 95% band of a flat histogram.")),
     ]
+
+
+#: the report, section by section: each a function of (analysis, report dict, figures, arviz
+#: summary) returning (kind, payload) blocks: h, p, table (header, rows), img (name, caption)
+SECTIONS = (
+    _intro_section,
+    _delta_section,
+    _bias_fit_section,
+    _estimator_section,
+    _calibration_section,
+    _sbc_section,
+    _comparison_section,
+    _forecast_section,
+    _one_fit_section,
+)
 
 
 def _markdown(blocks) -> str:
