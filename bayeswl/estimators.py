@@ -10,6 +10,19 @@ from __future__ import annotations
 import numpy as np
 
 ESTIMATORS = ("ml", "ml_polished", "map", "mean", "median")
+#: the credible levels of every interval bayeswl reports (ci68, ci95, coverage, arviz tables)
+CREDIBLE_LEVELS = (0.68, 0.95)
+
+
+def central_quantiles(level: float) -> list[float]:
+    """The quantiles [(1 − p)/2, (1 + p)/2] of the central interval of credibility p."""
+    return [(1.0 - level) / 2.0, (1.0 + level) / 2.0]
+
+
+def normalised_weights(logwt: np.ndarray) -> np.ndarray:
+    """Importance weights from ln weights, summing to 1 (computed without overflow)."""
+    w = np.exp(logwt - np.max(logwt))
+    return w / w.sum()
 
 
 def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np.ndarray:
@@ -25,17 +38,16 @@ def estimates(
     samples: np.ndarray, logwt: np.ndarray, logl: np.ndarray, log_prior: np.ndarray
 ) -> dict[str, np.ndarray]:
     """All estimates per parameter: keys ml, map, mean, median, std (D,), ci68, ci95 (D, 2)."""
-    w = np.exp(logwt - np.max(logwt))
-    w /= w.sum()
+    w = normalised_weights(logwt)
     mean = w @ samples
     std = np.sqrt(np.maximum(w @ (samples - mean) ** 2, 0.0))
     d = samples.shape[1]
     med = np.array([weighted_quantile(samples[:, j], w, 0.5) for j in range(d)])
     ci68 = np.array(
-        [weighted_quantile(samples[:, j], w, [0.15865525, 0.84134475]) for j in range(d)]
+        [weighted_quantile(samples[:, j], w, central_quantiles(0.68)) for j in range(d)]
     ).reshape(d, 2)
     ci95 = np.array(
-        [weighted_quantile(samples[:, j], w, [0.02275013, 0.97724987]) for j in range(d)]
+        [weighted_quantile(samples[:, j], w, central_quantiles(0.95)) for j in range(d)]
     ).reshape(d, 2)
     post = np.where(np.isfinite(log_prior), logl + log_prior, -np.inf)
     return {
@@ -51,8 +63,7 @@ def estimates(
 
 def equal_weight_indices(logwt: np.ndarray, seed: int, n: int | None = None) -> np.ndarray:
     """Indices of an equal-weight resample (systematic resampling, seeded), length n."""
-    w = np.exp(logwt - np.max(logwt))
-    w /= w.sum()
+    w = normalised_weights(logwt)
     n = len(w) if n is None else n
     rng = np.random.default_rng(seed)
     positions = (rng.random() + np.arange(n)) / n

@@ -16,6 +16,7 @@ import h5py
 import numpy as np
 
 from .errors import BayeswlInputError
+from .estimators import normalised_weights
 from .fileio import atomic_path
 
 FORMAT = "bayeswl-result"
@@ -94,9 +95,7 @@ class FitResult:
         return json.loads(self.provenance.get("truth_json", "{}") or "{}")
 
     def weights(self) -> np.ndarray:
-        lw = self.samples["logwt"]
-        w = np.exp(lw - lw.max())
-        return w / w.sum()
+        return normalised_weights(self.samples["logwt"])
 
     def effective_sample_size(self) -> float:
         """Kish's ESS of the importance weights, (Σw)²/Σw²."""

@@ -27,6 +27,7 @@ from dynesty.internal_samplers import RWalkSampler, SamplerReturn
 from dynesty.utils import get_random_generator
 
 from .config import SamplerSpec
+from .estimators import normalised_weights
 
 #: dynesty's own default number of random-walk steps (used when a spec sets walks: null)
 RWALK_DEFAULT_WALKS = 25
@@ -53,8 +54,7 @@ class NestedRun:
 
     def weights(self) -> np.ndarray:
         """Normalised importance weights of the samples."""
-        w = np.exp(self.logwt - self.logwt.max())
-        return w / w.sum()
+        return normalised_weights(self.logwt)
 
 
 class BatchedRandomWalk(RWalkSampler):

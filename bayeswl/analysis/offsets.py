@@ -59,7 +59,7 @@ def posterior_offsets(res) -> dict:
     """Per halo of a result with a known truth: every estimator's (radial, tangential) offset,
     the posterior std of each component, and whether the truth lies inside the central 68% and
     95% credible intervals of each component (weighted nested samples)."""
-    from ..estimators import ESTIMATORS, weighted_quantile
+    from ..estimators import ESTIMATORS, central_quantiles, weighted_quantile
 
     truth = res.truth_fields()
     if not truth:
@@ -86,7 +86,7 @@ def posterior_offsets(res) -> dict:
             mean = w @ comp
             entry["std"][name] = float(np.sqrt(max(w @ (comp - mean) ** 2, 0.0)))
             lo68, hi68, lo95, hi95 = weighted_quantile(
-                comp, w, [0.15865525, 0.84134475, 0.02275013, 0.97724987]
+                comp, w, [*central_quantiles(0.68), *central_quantiles(0.95)]
             )
             entry["in68"][name] = bool(lo68 <= 0.0 <= hi68)
             entry["in95"][name] = bool(lo95 <= 0.0 <= hi95)

@@ -65,7 +65,7 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         figs["forecast"] = figures.forecast_figure(a["forecast"], a["x_axis"], out / "forecast.png")
     import arviz as az
 
-    summ = az.summary(first_res.to_arviz(seed=0), kind="stats")
+    summ = az.summary(first_res.to_arviz(seed=0), kind="stats", ci_prob=0.68, ci_kind="eti")
     report = {
         "bayeswl_version": __version__,
         "run_dir": str(run_dir),
