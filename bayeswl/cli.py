@@ -121,7 +121,7 @@ def _cmd_status(a) -> int:
 
 
 def _cmd_report(a) -> int:
-    from .report.study import build_report
+    from .report.render import build_report
 
     paths = build_report(Path(a.dir), Path(a.out))
     print(f"report: {paths['md']} ({paths['html']}, {paths['json']})")
@@ -129,7 +129,7 @@ def _cmd_report(a) -> int:
 
 
 def _cmd_bulleticity(a) -> int:
-    from .bulleticity import run_bulleticity
+    from .realdata.fit_clusters import run_bulleticity
 
     res = run_bulleticity(
         Path(a.clusters),
@@ -152,7 +152,7 @@ def _cmd_bulleticity(a) -> int:
 
 
 def _cmd_make_sample(a) -> int:
-    from .bullet_sample import make_sample
+    from .realdata.bullet_sample import make_sample
 
     path = make_sample(Path(a.out), n=a.n, offset=a.offset, seed=a.seed)
     print(f'{path}: {a.n} simulated clusters with a {a.offset}" radial offset')

@@ -65,7 +65,7 @@ def run_demo(out: Path, *, fast: bool = False, workers: int | None = None) -> in
 
     from .batch.driver import run_batch
     from .batch.runspec import load_run
-    from .report.study import build_report
+    from .report.render import build_report
 
     run = load_run(REPO / "runs/demo_study.yaml")
     if fast:

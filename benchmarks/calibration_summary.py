@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bayeswl.analysis.study import analyse, collect
+from bayeswl.analysis.study_numbers import analyse, collect
 from bayeswl.batch.store import RunStore
 from bayeswl.results import load_result
 

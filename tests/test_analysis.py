@@ -107,7 +107,7 @@ sampler: {{nlive: 20}}
 def tiny_report(tmp_path_factory):
     from bayeswl.batch.driver import run_batch
     from bayeswl.batch.runspec import load_run
-    from bayeswl.report.study import build_report
+    from bayeswl.report.render import build_report
 
     d = tmp_path_factory.mktemp("rep")
     (d / "run.yaml").write_text(TINY)
@@ -143,7 +143,7 @@ def test_report_renders_with_valid_pngs(tiny_report):
 def test_report_json_validates_against_schema(tiny_report):
     import jsonschema
 
-    from bayeswl.report.study import SCHEMA_PATH
+    from bayeswl.report.render import SCHEMA_PATH
 
     _, paths = tiny_report
     rep = json.loads(paths["json"].read_text())

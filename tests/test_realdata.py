@@ -9,7 +9,7 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
 from bayeswl.errors import BayeswlInputError
-from bayeswl.sky import (
+from bayeswl.realdata.sky import (
     ColumnMap,
     DroppedRowsWarning,
     chi_to_epsilon,
@@ -139,8 +139,8 @@ def test_round_trip_through_the_sky_gives_the_same_fit(simulated, tmp_path):
 
 
 def test_cluster_file_generates_table1_priors():
-    from bayeswl.clusters import load_clusters
     from bayeswl.priors import Circle, Gaussian
+    from bayeswl.realdata.clusters import load_clusters
 
     clusters, _ = load_clusters(DATA / "bullet_sample/clusters.yaml")
     assert len(clusters) == 30
@@ -158,7 +158,7 @@ def test_cluster_file_generates_table1_priors():
 
 
 def test_cluster_file_errors(tmp_path):
-    from bayeswl.clusters import load_clusters
+    from bayeswl.realdata.clusters import load_clusters
 
     bad = tmp_path / "c.yaml"
     bad.write_text(
@@ -171,7 +171,7 @@ def test_cluster_file_errors(tmp_path):
 
 def test_bulleticity_recovers_injected_offset(tmp_path):
     """30 simulated clusters (shipped in tests/data) with b_r = +2″, b_t = 0."""
-    from bayeswl.bulleticity import run_bulleticity
+    from bayeswl.realdata.fit_clusters import run_bulleticity
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", DroppedRowsWarning)

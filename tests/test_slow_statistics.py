@@ -19,7 +19,7 @@ N_REAL = 40
 @pytest.fixture(scope="module")
 def baseline_study(tmp_path_factory):
     """40 noisy baseline realisations fitted with the shipped model and settings."""
-    from bayeswl.analysis.study import analyse, collect
+    from bayeswl.analysis.study_numbers import analyse, collect
     from bayeswl.batch.driver import run_batch
     from bayeswl.batch.runspec import load_run
     from bayeswl.batch.store import RunStore
@@ -65,7 +65,7 @@ N_SBC = 40
 def sbc_study(tmp_path_factory):
     """A small simulation-based calibration: an SIS whose position and mass are drawn from the
     fitted prior in each of 40 realisations (the calibration machinery of the batch layer)."""
-    from bayeswl.analysis.study import analyse, collect
+    from bayeswl.analysis.study_numbers import analyse, collect
     from bayeswl.batch.driver import run_batch
     from bayeswl.batch.runspec import load_run
     from bayeswl.batch.store import RunStore

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import yaml
 
-from .analysis.bulleticity import measure, stack
-from .batch.driver import run_tasks
-from .batch.store import RunStore
-from .batch.tasks import execute_observed
+from ..analysis.bulleticity import measure, stack
+from ..batch.driver import run_tasks
+from ..batch.store import RunStore
+from ..batch.tasks import execute_observed
+from ..results import load_result
 from .clusters import Cluster, load_clusters
-from .results import load_result
 
 
 def _key(c: Cluster) -> str:

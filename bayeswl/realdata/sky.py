@@ -18,7 +18,7 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 from pydantic import BaseModel, ConfigDict
 
-from .errors import BayeswlInputError
+from ..errors import BayeswlInputError
 
 
 class ColumnMap(BaseModel):

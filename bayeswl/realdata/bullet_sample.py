@@ -17,8 +17,8 @@ import yaml
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
-from .config import field_from_dict
-from .simulate import simulate
+from ..config import field_from_dict
+from ..simulate import simulate
 from .sky import tangent_to_sky
 
 REPO = Path(__file__).resolve().parents[1]
@@ -101,7 +101,7 @@ def make_sample(
     }
     header = (
         f'# {n} simulated clusters with a {offset}" radial gas - dark-matter offset '
-        f"(b_r = +{offset}, b_t = 0);\n# written by bayeswl.bullet_sample.make_sample"
+        f"(b_r = +{offset}, b_t = 0);\n# written by bayeswl.realdata.bullet_sample.make_sample"
         f"(seed={seed}). True DM positions (arcsec about each centre):\n"
     )
     header += "".join(

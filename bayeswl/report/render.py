@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from .. import __version__
-from ..analysis.study import DIRECTIONS, analyse, collect
+from ..analysis.study_numbers import DIRECTIONS, analyse, collect
 from ..batch.store import RunStore
 from ..catalogue import plain
 from ..errors import BayeswlInputError

@@ -18,9 +18,9 @@ import yaml
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
-from .batch.runspec import deep_merge
-from .config import model_from_dict, read_yaml
-from .errors import BayeswlInputError
+from ..batch.runspec import deep_merge
+from ..config import model_from_dict, read_yaml
+from ..errors import BayeswlInputError
 from .sky import ColumnMap, read_sky_catalogue, sky_to_tangent
 
 DEFAULT_PRIORS = {
