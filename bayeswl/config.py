@@ -233,9 +233,13 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
     needed = [p for p in profile.params if p not in values and not (p == "c200" and rule)]
     if needed:
         raise BayeswlInputError("missing key", source=source, key=f"{key}.{needed[0]}")
-    if values["m200"] <= 0:
+    mp = profile.mass_param
+    if values[mp] <= 0:
         raise BayeswlInputError(
-            "mass must be positive", source=source, key=f"{key}.m200", value=spec["m200"]
+            "mass must be positive",
+            source=source,
+            key=f"{key}.{mp}",
+            value=spec.get(mp, values[mp]),
         )
     profile.check(values, source=source, prefix=f"{key}.")
     return HaloSpec(name=name, profile=profile.name, values=values, concentration_rule=rule)

@@ -48,7 +48,9 @@ def collect(store) -> list[dict]:
                 "logz": res.logz,
                 "logzerr": res.logzerr,
                 "truth": truth,
-                "halo_mass": {h: float(v["m200"]) for h, v in truth.items()},
+                "halo_mass": {
+                    h: float(v[get_profile(v["profile"]).mass_param]) for h, v in truth.items()
+                },
                 "halos": posterior_offsets(res),
                 "model_main_profile": next(iter((model_cfg.get("halos") or {}).values()), {}).get(
                     "profile"

@@ -195,11 +195,12 @@ class RunSpec:
         d = deep_merge(self.field, over)
         halos = d["halos"]
         for i, (hname, h) in enumerate(halos.items()):
-            explicit = hname in (over.get("halos") or {}) and "m200" in over["halos"][hname]
+            mp = get_profile(h.get("profile", "")).mass_param
+            explicit = hname in (over.get("halos") or {}) and mp in over["halos"][hname]
             if i == 0:
-                h["m200"] = float(mass)
+                h[mp] = float(mass)
             elif not explicit:
-                h["m200"] = float(mass) * ratio
+                h[mp] = float(mass) * ratio
         return d
 
     def field_config(self, config: str, mass: float):
