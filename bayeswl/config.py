@@ -50,9 +50,13 @@ def read_yaml(path: str | Path) -> dict:
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """yaml's safe loader, refusing a mapping that repeats a key (YAML says keys are unique;
-    PyYAML would silently keep the last, e.g. drop the first of two halos of one name)."""
+    PyYAML would silently keep the last, e.g. drop the first of two halos of one name), and
+    reading flow-style priors: in ``{x: gaussian(0, 30)}`` YAML splits the value at the comma
+    into ``x: "gaussian(0"`` and a key ``"30)"`` without a value; such pieces are joined again."""
 
     def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode) and node.flow_style:
+            node.value = _join_split_calls(node.value)
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
@@ -62,6 +66,26 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 )
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+def _join_split_calls(pairs):
+    """(key, value) nodes of a flow mapping with ``f(a, b)`` values re-joined (see above)."""
+    out = []
+    for k, v in pairs:
+        prev = out[-1][1] if out else None
+        if (
+            isinstance(k, yaml.ScalarNode)
+            and isinstance(v, yaml.ScalarNode)
+            and v.tag.endswith(":null")
+            and isinstance(prev, yaml.ScalarNode)
+            and isinstance(prev.value, str)
+            and prev.value.count("(") > prev.value.count(")")
+        ):
+            prev.value = f"{prev.value}, {k.value}"
+            prev.tag = "tag:yaml.org,2002:str"
+            continue
+        out.append((k, v))
+    return out
 
 
 def parse_yaml_text(text: str, *, source: str) -> dict:

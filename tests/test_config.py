@@ -145,3 +145,23 @@ def test_field_yaml_is_kept_in_catalogue(make_field):
 
     t = simulate(make_field(), 0)
     assert yaml.safe_load(t.meta["config_yaml"])["halos"]["sub1"]["y"] == 49
+
+
+def test_flow_style_priors_parse_like_block_style():
+    from bayeswl.config import model_from_dict, parse_yaml_text
+
+    flow = parse_yaml_text(
+        "halos:\n  h: {profile: sis, x: gaussian(0, 30), y: uniform(-5, 5), m200: fixed(8e14)}\n"
+        "  s: {profile: sis, position: circle(0, 49, 25), m200: uniform(1e13, 1e14)}\n",
+        source="flow.yaml",
+    )
+    block = parse_yaml_text(
+        "halos:\n  h:\n    profile: sis\n    x: gaussian(0, 30)\n    y: uniform(-5, 5)\n"
+        "    m200: fixed(8e14)\n  s:\n    profile: sis\n    position: circle(0, 49, 25)\n"
+        "    m200: uniform(1e13, 1e14)\n",
+        source="block.yaml",
+    )
+    assert flow == block
+    assert model_from_dict(flow, source="flow.yaml").free_parameters() == [
+        "h.x", "h.y", "s.x", "s.y", "s.m200"
+    ]  # fmt: skip

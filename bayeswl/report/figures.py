@@ -257,7 +257,9 @@ def rank_histogram_figure(sbc: dict, out: Path) -> Path:
     params = {n: s for n, s in sbc["parameters"].items() if s.get("n")}
     ncol = min(4, max(1, len(params)))
     nrow = max(1, -(-len(params) // ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.4 * nrow), squeeze=False)
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(3.2 * ncol, 2.4 * nrow), squeeze=False, constrained_layout=True
+    )
     for ax, (name, s) in zip(axes.ravel(), params.items(), strict=False):
         counts = np.asarray(s["rank_counts"])
         nb = counts.size
