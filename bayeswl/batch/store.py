@@ -162,17 +162,12 @@ class RunStore:
                 fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
                 holder = _read_lock(lock)
-                if holder and holder.get("host") == me["host"] and _pid_alive(holder.get("pid")):
+                remote = bool(holder) and holder.get("host") != me["host"]
+                if holder and (remote or _pid_alive(holder.get("pid"))):
                     raise BayeswlInputError(
-                        f"another bayeswl driver holds this run (pid {holder['pid']} on "
-                        f"{holder['host']} since {holder.get('started')})",
-                        source=str(self.root),
-                        key=LOCK,
-                    ) from None
-                if holder and holder.get("host") != me["host"]:
-                    raise BayeswlInputError(
-                        f"locked by a driver on another host ({holder.get('host')}, pid "
-                        f"{holder.get('pid')}); remove {LOCK} if it is gone",
+                        f"another bayeswl driver holds this run (pid {holder.get('pid')} on "
+                        f"{holder.get('host')} since {holder.get('started')})"
+                        + (f"; remove {LOCK} once it is gone" if remote else ""),
                         source=str(self.root),
                         key=LOCK,
                     ) from None

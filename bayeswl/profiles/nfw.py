@@ -109,6 +109,16 @@ def _constants(geometry: LensGeometry) -> np.ndarray:
 _scale_values_c = njit(nfw_scale_values)
 
 
+@njit
+def halo_row_scales(pp, k, consts):
+    """x0, y0, κ_s and 1/θ_s² of row k of an NFW-type kernel's ``pp`` (κ_s = 0: massless)."""
+    m200, c200 = pp[k, 2], pp[k, 3]
+    if not (m200 > 0.0 and c200 > 0.0):
+        return pp[k, 0], pp[k, 1], 0.0, 1.0
+    theta_s, ks = _scale_values_c(m200, c200, consts[0], consts[1], consts[2])
+    return pp[k, 0], pp[k, 1], ks, 1.0 / (theta_s * theta_s)
+
+
 @njit(fast=True)
 def nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
     """Adds κ, γ (β = 1) of spherical NFW halos; ``pp`` rows: x, y, m200, c200."""
@@ -116,11 +126,9 @@ def nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - c
     buf = np.empty(1)
     ibuf = buf.view(np.int64)
     for k in range(pp.shape[0]):
-        x0, y0, m200, c200 = pp[k, 0], pp[k, 1], pp[k, 2], pp[k, 3]
-        if not (m200 > 0.0 and c200 > 0.0):
+        x0, y0, ks, inv_ts2 = halo_row_scales(pp, k, consts)
+        if ks == 0.0:
             continue
-        theta_s, ks = _scale_values_c(m200, c200, consts[0], consts[1], consts[2])
-        inv_ts2 = 1.0 / (theta_s * theta_s)
         for i in range(x.size):
             dx = x[i] - x0
             dy = y[i] - y0

@@ -20,7 +20,7 @@ import numpy as np
 from .._numba import njit
 from . import _nfw_radial as radial
 from .base import HaloProfile, batch_params, offsets, register, rotate
-from .nfw import _constants, _scale_values_c, nfw_f_h, nfw_potential_dimless, nfw_scales
+from .nfw import _constants, halo_row_scales, nfw_f_h, nfw_potential_dimless, nfw_scales
 
 #: floor of r_ε² [arcsec²] (a galaxy on the centre)
 R2_MIN = 1e-8
@@ -32,11 +32,9 @@ def pe_nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover 
     buf = np.empty(1)
     ibuf = buf.view(np.int64)
     for k in range(pp.shape[0]):
-        x0, y0, m200, c200 = pp[k, 0], pp[k, 1], pp[k, 2], pp[k, 3]
-        if not (m200 > 0.0 and c200 > 0.0):
+        x0, y0, ks, inv_ts2 = halo_row_scales(pp, k, consts)
+        if ks == 0.0:
             continue
-        theta_s, ks = _scale_values_c(m200, c200, consts[0], consts[1], consts[2])
-        inv_ts2 = 1.0 / (theta_s * theta_s)
         a, b = 1.0 - pp[k, 4], 1.0 + pp[k, 4]
         t = pp[k, 5] * (np.pi / 180.0)
         ca, sa, c2, s2 = np.cos(t), np.sin(t), np.cos(2.0 * t), np.sin(2.0 * t)
