@@ -162,3 +162,22 @@ def test_sie_and_two_sub_fields(make_field):
     t = simulate(f, 0)
     assert set(t.meta["truth"]) == {"main", "sub1", "sub2"}
     assert np.all(np.isfinite(t["g1"]))
+
+
+def test_unmeasurable_galaxies_are_left_out_and_counted(make_field):
+    """A realisation whose bias pushes shapes past |e| = 1 keeps every other galaxy (with the
+    same draws) and counts the lost ones; the same seed loses the same ones."""
+    import numpy as np
+
+    from bayeswl.simulate import simulate
+
+    biased = make_field(contaminants__shape_bias=0.5, contaminants__pixel_noise=0.05)
+    a, b = simulate(biased, 3), simulate(biased, 3)
+    n_lost = a.meta["n_unmeasurable"]
+    assert n_lost > 0 and len(a) + n_lost == a.meta["n_background"]
+    assert np.all(np.hypot(a["e1"], a["e2"]) < 1)
+    assert np.array_equal(a["e1"], b["e1"]) and b.meta["n_unmeasurable"] == n_lost
+    # the kept galaxies are those of the same realisation without the cut (same streams)
+    clean = simulate(make_field(), 3)
+    assert set(np.round(a["x"], 12)) <= set(np.round(clean["x"], 12))
+    assert clean.meta["n_unmeasurable"] == 0
