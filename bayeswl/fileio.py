@@ -50,10 +50,11 @@ def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> Path:
     return Path(path)
 
 
-def _alive(pid: int) -> bool:
+def pid_alive(pid) -> bool:
+    """Whether process ``pid`` exists on this host (False for a missing or malformed pid)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        os.kill(int(pid), 0)
+    except (ProcessLookupError, TypeError, ValueError):
         return False
     except PermissionError:  # someone else's live process
         return True
@@ -66,7 +67,7 @@ def stale_temporaries(root: Path, *, names: Callable[[str], bool] = lambda n: Tr
     out = []
     for p in Path(root).rglob(".*.tmp"):
         m = _TMP.match(p.name)
-        if m and names(m["name"]) and not _alive(int(m["pid"])):
+        if m and names(m["name"]) and not pid_alive(m["pid"]):
             out.append(p)
     return out
 

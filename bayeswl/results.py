@@ -118,7 +118,9 @@ class FitResult:
         dt = from_dict(
             {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx][None, :]}}
         )
-        units = {nm: _UNITS.get(nm.split(".")[-1], "") for nm in self.param_names}
+        from .profiles import parameter_units
+
+        units = {nm: parameter_units().get(nm.split(".")[-1], "") for nm in self.param_names}
         truth = {nm: float(t) for nm, t in zip(self.param_names, self.truth, strict=True)
                  if np.isfinite(t)}  # fmt: skip
         dt.attrs.update(
@@ -131,11 +133,6 @@ class FitResult:
             }
         )
         return dt
-
-
-#: units of the parameters by their last name part (profiles' ``units`` agree)
-_UNITS = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": "", "ellipticity": "",
-          "angle": "deg"}  # fmt: skip
 
 
 def write_result(path: str | Path, result: FitResult) -> Path:

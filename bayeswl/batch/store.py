@@ -31,7 +31,7 @@ import yaml
 
 from .. import __version__
 from ..errors import BayeswlInputError
-from ..fileio import stale_temporaries, write_text_atomic
+from ..fileio import pid_alive, stale_temporaries, write_text_atomic
 
 MANIFEST = "run.yaml"
 LOCK = "run.lock"
@@ -42,16 +42,6 @@ def _read_lock(path: Path) -> dict | None:
         return json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-
-
-def _pid_alive(pid) -> bool:
-    try:
-        os.kill(int(pid), 0)
-    except (ProcessLookupError, TypeError, ValueError):
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def result_is_sound(path: Path) -> bool:
@@ -163,7 +153,7 @@ class RunStore:
             except FileExistsError:
                 holder = _read_lock(lock)
                 remote = bool(holder) and holder.get("host") != me["host"]
-                if holder and (remote or _pid_alive(holder.get("pid"))):
+                if holder and (remote or pid_alive(holder.get("pid"))):
                     raise BayeswlInputError(
                         f"another bayeswl driver holds this run (pid {holder.get('pid')} on "
                         f"{holder.get('host')} since {holder.get('started')})"

@@ -6,6 +6,20 @@ positions, decorate with :func:`register`, and import the module here (``docs/pr
 """
 
 from . import isothermal, nfw, pe_nfw  # noqa: F401  (registration side effect)
-from .base import R_MIN_ARCSEC, HaloProfile, available_profiles, get_profile, register
+from .base import (
+    R_MIN_ARCSEC,
+    HaloProfile,
+    available_profiles,
+    get_profile,
+    parameter_units,
+    register,
+)
 
-__all__ = ["HaloProfile", "R_MIN_ARCSEC", "available_profiles", "get_profile", "register"]
+__all__ = [
+    "HaloProfile",
+    "R_MIN_ARCSEC",
+    "available_profiles",
+    "get_profile",
+    "parameter_units",
+    "register",
+]

@@ -120,6 +120,11 @@ def available_profiles() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def parameter_units() -> dict[str, str]:
+    """The astropy unit string of every parameter name of the registered profiles."""
+    return {p: u for cls in _REGISTRY.values() for p, u in cls.units.items()}
+
+
 def batch_params(params: dict[str, np.ndarray | float], names: tuple[str, ...]) -> list[np.ndarray]:
     """Parameter arrays as column vectors of shape (K, 1), broadcastable against (N,)."""
     return [np.asarray(params[n], dtype=float).reshape(-1, 1) for n in names]
