@@ -18,8 +18,10 @@ import numpy as np
 from astropy.stats import binom_conf_interval
 from scipy import stats
 
-#: the central credible levels whose coverage SBC reports
-LEVELS = (0.50, 0.68, 0.95)
+from ..estimators import CREDIBLE_LEVELS, central_quantiles
+
+#: the central credible levels whose coverage SBC reports: 50% and the report's two
+LEVELS = (0.50, *CREDIBLE_LEVELS)
 #: bins of the rank histograms
 RANK_BINS = 10
 
@@ -61,7 +63,8 @@ def sbc_summary(pits: np.ndarray) -> dict:
         "mean_pit": float(u.mean()),
     }
     for p in LEVELS:
-        cov = coverage((u >= (1 - p) / 2) & (u <= (1 + p) / 2))
+        lo, hi = central_quantiles(p)
+        cov = coverage((u >= lo) & (u <= hi))
         cov["nominal"] = p
         cov["pull"] = (cov["fraction"] - p) / math.sqrt(p * (1 - p) / n)
         out[f"coverage_{round(100 * p)}"] = cov
