@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+from .shipped import shipped
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -40,8 +40,8 @@ def _baseline():
     from .model import ModelSpace
     from .simulate import simulate
 
-    cat = simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0)
-    model = load_model(REPO / "models/nfw_main_sub.yaml")
+    cat = simulate(load_field(shipped("runs/fields/baseline.yaml")), 0)
+    model = load_model(shipped("models/nfw_main_sub.yaml"))
     space = ModelSpace(model)
     return cat, model, space, build_likelihood(space, cat)
 
@@ -154,7 +154,7 @@ def bench_models(quick: bool) -> dict:
 
     cat, _, _, _ = _baseline()
     rows = {}
-    for path in sorted((REPO / "models").glob("*.yaml")):
+    for path in sorted(shipped("models").glob("*.yaml")):
         model = load_model(path)
         space = ModelSpace(model)
         like = _CountingLike(build_likelihood(space, cat))
@@ -256,31 +256,66 @@ def bench_fit(quick: bool) -> dict:
     return out
 
 
-def bench_batch(quick: bool) -> dict:
+PAPER_STUDIES = (
+    "fig2_noisefree", "fig3_intrinsic", "fig4_shape_bias", "fig5_redshifts", "fig6_two_subs",
+    "fig7_sie", "fig8_distance", "fig8_mass_ratio", "fig9_members", "profile_comparison",
+)  # fmt: skip
+
+
+def _timed_tasks(run, tasks, workers: int) -> tuple[float, list[float]]:
+    """Wall seconds to run ``tasks`` of ``run`` on ``workers`` processes, and each fit's
+    sampler CPU-s (a fresh temporary run directory, nothing kept)."""
     import tempfile
 
-    from .batch.driver import run_batch
-    from .batch.runspec import load_run
+    from .batch.driver import run_tasks
+    from .batch.store import RunStore
+    from .batch.tasks import execute, task_payload
+    from .results import load_result
 
-    run = load_run(REPO / "runs/bench_batch.yaml")
-    out = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            summary = run_batch(run, Path(d), workers=workers, progress=False)
-            dt = time.perf_counter() - t0
-        out[f"workers_{workers}"] = {
-            "tasks": summary["done"],
-            "wall_s": dt,
-            "fits_per_hour": 3600 * summary["done"] / dt,
-        }
-    out["scaling_2_vs_1"] = out["workers_2"]["fits_per_hour"] / out["workers_1"]["fits_per_hour"]
+    by_key = {t.key: t for t in tasks}
+    with tempfile.TemporaryDirectory() as d:
+        store = RunStore(Path(d))
+        store.open(run.text, run.source, inputs=run.effective_inputs())
+        t0 = time.perf_counter()
+        run_tasks(store, list(by_key), execute, lambda k: task_payload(run, by_key[k]),
+                  workers=workers, progress=False)  # fmt: skip
+        wall = time.perf_counter() - t0
+        cpu = [
+            float(load_result(store.result_path(k)).attrs["runtime_s"]) for k in store.done_keys()
+        ]
+    return wall, cpu
+
+
+def bench_batch(quick: bool) -> dict:
+    """Throughput of the batch machinery: 1 vs 2 workers on the shrunk Fig. 3 study, then a
+    measured sample of every study of the paper (its run file's tasks, strided across models,
+    configurations, masses and realisations) on 2 workers, scaled to the study's full grid."""
+    from .batch.runspec import load_run
     from .batch.tasks import make_tasks
 
-    n_paper = sum(len(make_tasks(load_run(p))) for p in sorted((REPO / "runs").glob("fig*.yaml")))
-    n_paper += len(make_tasks(load_run(REPO / "runs/profile_comparison.yaml")))
-    out["paper_grid_tasks"] = n_paper
-    out["paper_grid_hours_2_workers"] = n_paper / out["workers_2"]["fits_per_hour"]
+    run = load_run(shipped("runs/bench_batch.yaml"))
+    tasks = make_tasks(run)[: 6 if quick else None]
+    out: dict = {}
+    for workers in (1, 2):
+        wall, cpu = _timed_tasks(run, tasks, workers)
+        out[f"workers_{workers}"] = {"tasks": len(cpu), "wall_s": wall,
+                                     "fits_per_hour": 3600 * len(cpu) / wall}  # fmt: skip
+    out["scaling_2_vs_1"] = out["workers_2"]["fits_per_hour"] / out["workers_1"]["fits_per_hour"]
+    per_sample = 2 if quick else 6
+    total_h = 0.0
+    for name in PAPER_STUDIES:
+        study = load_run(shipped(f"runs/{name}.yaml"))
+        all_tasks = make_tasks(study)
+        stride = max(1, len(all_tasks) // per_sample)
+        sample = all_tasks[::stride][:per_sample]
+        wall, cpu = _timed_tasks(study, sample, 2)
+        rate = 3600 * len(cpu) / wall
+        hours = len(all_tasks) / rate
+        total_h += hours
+        out[f"study_{name}"] = {"grid_tasks": len(all_tasks), "sampled": len(cpu),
+                                "cpu_s_per_fit": float(np.mean(cpu)), "fits_per_hour": rate,
+                                "grid_hours_2_workers": hours}  # fmt: skip
+    out["paper_grid_hours_2_workers"] = total_h
     out["cpu_count"] = os.cpu_count()
     return out
 

@@ -26,6 +26,7 @@ from .fileio import atomic_path, file_sha256  # noqa: F401  (file_sha256: re-exp
 COLUMNS = ("x", "y", "z", "e1", "e2", "e1_int", "e2_int", "kappa", "g1", "g2", "member")
 REQUIRED_FOR_FIT = ("x", "y", "e1", "e2")
 HDF5_PATH = "catalogue"
+SKY_COLUMN_NAMES = ("ra", "dec", "alpha_j2000", "delta_j2000", "raj2000", "dej2000", "ra_deg")
 
 
 def write_catalogue(table: Table, path: str | Path) -> Path:
@@ -68,12 +69,21 @@ def _sniff(path: Path) -> str:
     return fmt
 
 
-def read_catalogue(path: str | Path) -> Table:
+def read_catalogue(path: str | Path, sky=None) -> Table:
     """Read a catalogue (HDF5 or FITS as :func:`write_catalogue` writes them, or CSV/ECSV with
-    the same columns) and check that it can be fitted; every problem is one line."""
+    the same columns) and check that it can be fitted; every problem is one line.
+
+    ``sky`` (a :class:`bayeswl.realdata.sky.SkyFrame`): the file is a survey catalogue in
+    RA/Dec, read through its column map, calibrated and projected about its centre; the
+    centre stays in ``meta`` (``centre_ra``, ``centre_dec`` [deg]).
+    """
     path = Path(path)
     if not path.is_file():
         raise BayeswlInputError("no such catalogue file", source=str(path))
+    if sky is not None:
+        table = sky.read(path)
+        validate_catalogue(table, source=str(path))
+        return table
     fmt = _sniff(path)
     try:
         if fmt == "hdf5":
@@ -101,7 +111,14 @@ def validate_catalogue(table: Table, *, source: str) -> None:
     columns, non-finite values, |e| >= 1, or truth metadata that is not halo → parameters."""
     for col in REQUIRED_FOR_FIT:
         if col not in table.colnames:
-            raise BayeswlInputError("missing column", source=source, key=col)
+            sky = [c for c in table.colnames if c.lower() in SKY_COLUMN_NAMES]
+            hint = (
+                f"; it has sky columns ({', '.join(sky)}): read it as a survey catalogue with "
+                "--columns MAP.yaml [--centre RA,DEC] (docs/survey.md)"
+                if sky
+                else ""
+            )
+            raise BayeswlInputError(f"missing column{hint}", source=source, key=col)
     if len(table) == 0:
         raise BayeswlInputError("empty catalogue (no galaxies)", source=source)
     for col in (*REQUIRED_FOR_FIT, *(c for c in ("z", "sigma_e", "sigma_total")

@@ -10,7 +10,19 @@ from pathlib import Path
 
 from .errors import BayeswlInputError
 
-REPO = Path(__file__).resolve().parents[1]
+USER_DESCRIPTION = """\
+Bayesian weak-lensing astrometry of galaxy clusters (Harvey et al. 2013, "Dark Matter
+Astrometry"): simulate shear catalogues of known clusters, fit halo models by nested sampling
+(posteriors and evidences), run whole studies, and report how precisely and with what bias
+halo positions are measured.
+
+  bayeswl demo                                   the main job on an embedded default
+  bayeswl simulate runs/fields/baseline.yaml --out cat.h5
+  bayeswl fit cat.h5 --model models/nfw_main_sub.yaml --out fit.h5
+  bayeswl summary fit.h5;  bayeswl report fit.h5 --out report/
+  bayeswl batch runs/fig3_intrinsic.yaml --out fig3/;  bayeswl report fig3/ --out rep/
+
+Survey catalogues in RA/Dec: add --columns MAP.yaml (docs/survey.md). Every command: -h."""
 
 
 def _cmd_simulate(a) -> int:
@@ -28,17 +40,57 @@ def _cmd_simulate(a) -> int:
     return 0
 
 
-def _cmd_plot_field(a) -> int:
+def _read_catalogue(a):
+    """The catalogue of a command: a bayeswl catalogue, or with ``--columns`` a survey
+    catalogue in RA/Dec (column map and centre from the file, ``--centre`` overriding)."""
     from .catalogue import read_catalogue
-    from .cosmology import LensGeometry, make_cosmology
-    from .report.figures import shear_whiskers
 
-    table = read_catalogue(a.catalogue)
+    if a.columns is None:
+        for opt in ("centre", "cluster"):
+            if getattr(a, opt) is not None:
+                raise BayeswlInputError(
+                    "only with --columns (a survey catalogue)", source="command line",
+                    key=f"--{opt}", value=getattr(a, opt),
+                )  # fmt: skip
+        return read_catalogue(a.catalogue)
+    from .realdata.sky import load_sky_frame
+
+    frame = load_sky_frame(a.columns, catalogue=a.catalogue, cluster=a.cluster, centre=a.centre)
+    return read_catalogue(a.catalogue, sky=frame)
+
+
+def _add_sky_options(s) -> None:
+    s.add_argument(
+        "--columns",
+        default=None,
+        metavar="MAP.yaml",
+        help="read CATALOGUE as a survey catalogue in RA/Dec: a column-map file (columns, "
+        "centre, field_size) or a cluster file (docs/survey.md)",
+    )
+    s.add_argument(
+        "--centre",
+        default=None,
+        metavar="RA,DEC",
+        help="tangent point in degrees (or '10h00m24s +2d12m'), overriding the file's",
+    )
+    s.add_argument("--cluster", default=None, help="which cluster of a cluster file")
+
+
+def _cmd_plot_field(a) -> int:
+    from .cosmology import LensGeometry, make_cosmology
+    from .report.figures import observed_shear_map, shear_whiskers
+
+    table = _read_catalogue(a)
+    fitted = None
+    if a.result:
+        from .results import load_result
+
+        fitted = load_result(a.result)
     truth = table.meta.get("truth")
     if not truth:
-        raise BayeswlInputError(
-            "catalogue has no truth to draw (not simulated?)", source=a.catalogue, key="meta.truth"
-        )
+        observed_shear_map(table, out=a.out, result=fitted, title=Path(a.catalogue).name)
+        print(f"{a.out}: binned observed shapes of {len(table)} galaxies")
+        return 0
     import yaml
 
     cfg = yaml.safe_load(table.meta.get("config_yaml", "{}")) or {}
@@ -50,13 +102,13 @@ def _cmd_plot_field(a) -> int:
         field_size=size,
         out=a.out,
         title=f"{table.meta.get('field', '')}: reduced shear at z_s = 1",
+        result=fitted,
     )
     print(f"{a.out}: whisker map of {len(truth)} halo(s)")
     return 0
 
 
 def _cmd_fit(a) -> int:
-    from .catalogue import read_catalogue
     from .config import load_model
     from .fit import fit_catalogue
 
@@ -65,7 +117,7 @@ def _cmd_fit(a) -> int:
             raise BayeswlInputError(
                 f"--out would overwrite the {what}", key="--out", value=a.out, source="command line"
             )
-    table = read_catalogue(a.catalogue)
+    table = _read_catalogue(a)
     model = load_model(a.model)
     res = fit_catalogue(
         table,
@@ -121,9 +173,14 @@ def _cmd_status(a) -> int:
 
 
 def _cmd_report(a) -> int:
-    from .report.render import build_report
+    if Path(a.dir).is_file():
+        from .report.fit_report import build_fit_report
 
-    paths = build_report(Path(a.dir), Path(a.out))
+        paths = build_fit_report(Path(a.dir), Path(a.out))
+    else:
+        from .report.render import build_report
+
+        paths = build_report(Path(a.dir), Path(a.out))
     print(f"report: {paths['md']} ({paths['html']}, {paths['json']})")
     return 0
 
@@ -159,6 +216,14 @@ def _cmd_make_sample(a) -> int:
     return 0
 
 
+def _cmd_make_survey_example(a) -> int:
+    from .realdata.survey_example import make_survey_example
+
+    path = make_survey_example(Path(a.out), seed=a.seed)
+    print(f"{path}: column map of {Path(a.out) / 'survey.fits'} (truth in truth.yaml)")
+    return 0
+
+
 def _cmd_bench(a) -> int:
     from .bench import run_bench
 
@@ -168,7 +233,8 @@ def _cmd_bench(a) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="bayeswl", description=__doc__)
+    p = argparse.ArgumentParser(prog="bayeswl", description=USER_DESCRIPTION,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--version", action="version", version=f"bayeswl {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -176,37 +242,59 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("field", help="field YAML")
     s.add_argument("--out", required=True, help="catalogue (.h5 or .fits)")
     s.add_argument("--seed", type=int, default=None, help="override the field's seed")
-    s.add_argument("--realisation", type=int, default=0)
+    s.add_argument(
+        "--realisation",
+        type=int,
+        default=0,
+        help="noise realisation k (seeded from the field's seed and k)",
+    )
     s.set_defaults(func=_cmd_simulate)
 
-    s = sub.add_parser("plot-field", help="reduced-shear whisker map of a simulated catalogue")
-    s.add_argument("catalogue")
-    s.add_argument("--out", required=True, help="PNG")
+    s = sub.add_parser(
+        "plot-field",
+        help="whisker map: the true reduced shear of a simulated catalogue, or the binned "
+        "observed shapes of a survey one",
+    )
+    s.add_argument(
+        "catalogue", help="catalogue (.h5, .fits, .csv, .ecsv; a survey catalogue with --columns)"
+    )
+    s.add_argument("--out", required=True, help="PNG (a PDF is written beside it)")
+    s.add_argument("--result", default=None, help="a fit of this catalogue: mark its positions")
+    _add_sky_options(s)
     s.set_defaults(func=_cmd_plot_field)
 
     s = sub.add_parser("fit", help="fit a halo model to a catalogue by nested sampling")
-    s.add_argument("catalogue")
-    s.add_argument("--model", required=True)
+    s.add_argument(
+        "catalogue", help="catalogue (.h5, .fits, .csv, .ecsv; a survey catalogue with --columns)"
+    )
+    s.add_argument("--model", required=True, help="model YAML (halos, priors, likelihood, sampler)")
     s.add_argument("--out", required=True, help="result file (.h5)")
-    s.add_argument("--seed", type=int, default=None)
-    s.add_argument("--nlive", type=int, default=None)
+    s.add_argument("--seed", type=int, default=None, help="sampler seed (default: the model's)")
+    s.add_argument("--nlive", type=int, default=None, help="live points (default: the model's)")
     s.add_argument("--resume", action="store_true", help="continue an interrupted fit")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_sky_options(s)
     s.set_defaults(func=_cmd_fit)
 
     s = sub.add_parser("summary", help="evidence, estimates and offsets of a result file")
-    s.add_argument("result")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("result", help="result file (.h5) of bayeswl fit")
+    s.add_argument("--json", action="store_true", help="print JSON instead of a table")
     s.set_defaults(func=_cmd_summary)
 
     s = sub.add_parser("compare", help="Bayes factors between result files or models of a run")
     s.add_argument("results", nargs="+", help="two result files, or one batch run directory")
-    s.add_argument("--models", nargs=2, default=None, metavar=("A", "B"))
-    s.add_argument("--json", action="store_true")
+    s.add_argument(
+        "--models",
+        nargs=2,
+        default=None,
+        metavar=("A", "B"),
+        help="with a run directory: the two models to compare",
+    )
+    s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s.set_defaults(func=_cmd_compare)
 
     s = sub.add_parser("demo", help="the README's main job: simulate → fit → report")
-    s.add_argument("--out", default="out/demo")
+    s.add_argument("--out", default="out/demo", help="folder for everything the demo writes")
     s.add_argument("--fast", action="store_true", help="smaller nlive and study (for tests)")
     s.add_argument("--workers", type=int, default=None, help="processes for the study")
     s.set_defaults(func=_cmd_demo)
@@ -217,50 +305,69 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
     s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
-    s.add_argument("--realisations", type=int, default=None)
+    s.add_argument(
+        "--realisations",
+        type=int,
+        default=None,
+        help="override the run file's number of realisations",
+    )
     s.add_argument("--masses", type=float, nargs="+", default=None, help="main M200 [M_sun]")
-    s.add_argument("--configs", nargs="+", default=None)
-    s.add_argument("--nlive", type=int, default=None)
+    s.add_argument("--configs", nargs="+", default=None, help="run only these configurations")
+    s.add_argument(
+        "--nlive", type=int, default=None, help="live points of every fit (default: each model's)"
+    )
     s.add_argument(
         "--form",
         choices=["exact", "option7"],
         default=None,
         help="likelihood form of every model (default: each model's own, exact when unset)",
     )
-    s.add_argument("--keep-catalogues", action="store_true")
+    s.add_argument(
+        "--keep-catalogues", action="store_true", help="also store every simulated catalogue"
+    )
     s.add_argument(
         "--restart",
         action="store_true",
         help="the run's inputs changed: move the old results to superseded/ and start over",
     )
-    s.add_argument("--quiet", action="store_true")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_batch)
 
     s = sub.add_parser("status", help="progress of a batch run directory")
-    s.add_argument("dir")
+    s.add_argument("dir", help="run directory of bayeswl batch")
     s.set_defaults(func=_cmd_status)
 
-    s = sub.add_parser("report", help="turn a batch run into figures and numbers")
-    s.add_argument("dir")
-    s.add_argument("--out", required=True)
+    s = sub.add_parser(
+        "report", help="figures and numbers of a batch run directory, or of one result file"
+    )
+    s.add_argument("dir", help="a run directory (a study) or a result file (one fit)")
+    s.add_argument("--out", required=True, help="folder for report.md/.html/.json and the figures")
     s.set_defaults(func=_cmd_report)
 
     s = sub.add_parser("bulleticity", help="fit real clusters and stack gas - DM offsets")
     s.add_argument("clusters", help="cluster file (YAML)")
-    s.add_argument("--out", required=True)
-    s.add_argument("--workers", type=int, default=None)
-    s.add_argument("--dask", choices=["local"], default=None)
-    s.add_argument("--scheduler", default=None)
-    s.add_argument("--nlive", type=int, default=None)
-    s.add_argument("--quiet", action="store_true")
+    s.add_argument("--out", required=True, help="run directory (fits) with report/ inside")
+    s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
+    s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    s.add_argument("--nlive", type=int, default=None, help="live points of every fit")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_bulleticity)
 
     s = sub.add_parser("make-bullet-sample", help="simulated clusters on the sky (FITS, RA/Dec)")
-    s.add_argument("--out", required=True)
-    s.add_argument("--n", type=int, default=30)
+    s.add_argument("--out", required=True, help="folder for the FITS catalogues and clusters.yaml")
+    s.add_argument("--n", type=int, default=30, help="number of clusters")
     s.add_argument("--offset", type=float, default=2.0, help="gas - DM radial offset [arcsec]")
-    s.add_argument("--seed", type=int, default=2013)
+    s.add_argument("--seed", type=int, default=2013, help="seed of the whole sample")
     s.set_defaults(func=_cmd_make_sample)
+
+    s = sub.add_parser(
+        "make-survey-example",
+        help="a survey-format FITS catalogue (RA/Dec, calibration columns) of a known cluster",
+    )
+    s.add_argument("--out", required=True, help="folder for survey.fits, columns.yaml, truth.yaml")
+    s.add_argument("--seed", type=int, default=2026, help="seed of the simulated field")
+    s.set_defaults(func=_cmd_make_survey_example)
 
     s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch")
     s.add_argument(
@@ -268,8 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         default="all",
         choices=["all", "physics", "likelihood", "models", "fit", "batch"],
+        help="which benchmark (default: all)",
     )
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s.add_argument("--quick", action="store_true", help="fewer repeats")
     s.set_defaults(func=_cmd_bench)
     return p

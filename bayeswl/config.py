@@ -6,16 +6,18 @@ message names the file, the key and the value. Defaults follow CONVENTIONS.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Literal
 
+import astropy.units as u
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .cosmology import make_cosmology
 from .errors import BayeswlInputError
-from .priors import Circle, Fixed, Prior, Statement, parse_prior
+from .priors import Circle, Fixed, Prior, Statement, parse_prior, prior_text
 from .profiles import get_profile
 from .units import to_value
 
@@ -112,13 +114,24 @@ def pydantic_validate(cls: type[BaseModel], data: Any, *, source: str, prefix: s
         loc = ".".join(str(p) for p in (prefix, *err["loc"]) if p != "")
         msg = err["msg"].replace("Value error, ", "")
         if err["type"] == "extra_forbidden":
-            msg = "unknown key"
+            msg = f"unknown key (allowed: {', '.join(_fields_at(cls, err['loc'][:-1]))})"
         raise BayeswlInputError(
             msg,
             source=source,
             key=loc,
             value=err.get("input") if err["type"] != "missing" else None,
         ) from None
+
+
+def _fields_at(cls: type[BaseModel], loc: tuple) -> list[str]:
+    """The field names of the (nested) model at ``loc`` inside ``cls``, for error messages."""
+    for part in loc:
+        field = cls.model_fields.get(str(part))
+        sub = getattr(field, "annotation", None) if field else None
+        if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
+            break
+        cls = sub
+    return list(cls.model_fields)
 
 
 def _require_mapping(data: Any, *, source: str, key: str) -> dict:
@@ -397,6 +410,37 @@ class ModelConfig(_Strict):
     text: str = ""
     model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
 
+    def __init__(self, **data: Any) -> None:
+        """A model built in Python (without YAML text) goes through the same checks as a YAML
+        file (a one-line :class:`BayeswlInputError` otherwise) and keeps the YAML of what it is
+        as its text, for provenance."""
+        super().__init__(**data)
+        if not self.text:
+            checked = model_from_dict(self.to_dict(), source=self.source)
+            object.__setattr__(self, "text", checked.text)
+
+    def to_dict(self) -> dict:
+        """The model as the mapping its YAML file would hold."""
+        halos = {}
+        for h in self.halos:
+            d: dict[str, Any] = {"profile": h.profile}
+            for pname, prior in h.priors.items():
+                d[pname] = prior_text(prior)
+            if h.concentration_rule:
+                d["c200"] = h.concentration_rule
+            halos[h.name] = d
+        out = {
+            "name": self.name,
+            "z_lens": self.z_lens,
+            "halos": halos,
+            "statements": [str(st) for st in self.statements],
+            "likelihood": self.likelihood.model_dump(),
+            "sampler": self.sampler.model_dump(),
+        }
+        if self.cosmology is not None:
+            out["cosmology"] = self.cosmology
+        return out
+
     def free_parameters(self) -> list[str]:
         """Names ``halo.param`` of the sampled parameters, in sampler order."""
         names = []
@@ -409,6 +453,26 @@ class ModelConfig(_Strict):
         return names
 
 
+_CALL_WITH_UNIT = re.compile(r"^\s*(\w+\s*\(.*\))\s*(.*?)\s*$")
+
+
+def parse_prior_with_unit(raw: Any, unit: str, *, key: str, source: str) -> Prior:
+    """A prior in ``unit``: ``"gaussian(0, 0.5) arcmin"`` (the unit after the call applies to
+    every argument), ``"49 arcsec"`` or ``49`` (fixed), as field files take their values."""
+    if isinstance(raw, str) and (m := _CALL_WITH_UNIT.match(raw)) and m.group(2):
+        try:
+            scale = float(u.Unit(m.group(2)).to(u.Unit(unit) if unit else u.dimensionless_unscaled))
+        except (ValueError, u.UnitConversionError):
+            raise BayeswlInputError(
+                f"wrong unit, expected {unit or 'dimensionless'}", source=source, key=key,
+                value=raw,
+            ) from None  # fmt: skip
+        return parse_prior(m.group(1), key=key, source=source, scale=scale)
+    if isinstance(raw, str) and not _CALL_WITH_UNIT.match(raw):
+        return Fixed(to_value(raw, unit, key=key, source=source))
+    return parse_prior(raw, key=key, source=source)
+
+
 def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
     key, spec, profile = _halo_profile(name, spec, source=source)
     priors: dict[str, Prior] = {}
@@ -417,7 +481,7 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
         if k == "profile":
             continue
         if k == "position":
-            prior = parse_prior(raw, key=f"{key}.position", source=source)
+            prior = parse_prior_with_unit(raw, "arcsec", key=f"{key}.position", source=source)
             if not isinstance(prior, Circle):
                 raise BayeswlInputError(
                     "position takes a joint prior: circle(x0, y0, radius)",
@@ -431,7 +495,7 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
         if pname == "c200" and raw == MACCIO08:
             rule = MACCIO08
             continue
-        prior = parse_prior(raw, key=f"{key}.{k}", source=source)
+        prior = parse_prior_with_unit(raw, profile.units[pname], key=f"{key}.{k}", source=source)
         lo, hi = prior.bounds
         plo, phi = profile.bounds[pname]
         if isinstance(prior, Fixed):

@@ -13,17 +13,16 @@ from .catalogue import write_catalogue
 from .config import load_field, load_model
 from .cosmology import LensGeometry, make_cosmology
 from .fit import fit_catalogue
+from .shipped import shipped
 from .simulate import simulate
 from .summary import compare, format_compare, format_summary, summarise
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def run_demo(out: Path, *, fast: bool = False, workers: int | None = None) -> int:
     """Run the demo; ``fast`` lowers nlive and shrinks the study (used by the tests)."""
     t0 = time.time()
     out.mkdir(parents=True, exist_ok=True)
-    field = load_field(REPO / "runs/fields/baseline.yaml")
+    field = load_field(shipped("runs/fields/baseline.yaml"))
     cat = simulate(field, 0)
     cat_path = write_catalogue(cat, out / "baseline_r0.h5")
     print(f"[1/6] simulated {len(cat)} galaxies of field '{field.name}' → {cat_path}")
@@ -42,7 +41,7 @@ def run_demo(out: Path, *, fast: bool = False, workers: int | None = None) -> in
     nlive = 60 if fast else None
     results = {}
     for name in ("nfw_main_sub", "nfw_main"):
-        model = load_model(REPO / "models" / f"{name}.yaml")
+        model = load_model(shipped(f"models/{name}.yaml"))
         res = fit_catalogue(
             cat,
             model,
@@ -67,7 +66,7 @@ def run_demo(out: Path, *, fast: bool = False, workers: int | None = None) -> in
     from .batch.runspec import load_run
     from .report.render import build_report
 
-    run = load_run(REPO / "runs/demo_study.yaml")
+    run = load_run(shipped("runs/demo_study.yaml"))
     if fast:
         run = run.shrink(realisations=1, masses=[4.0e14, 8.0e14])
     study = run_batch(run, out / "study", workers=workers, progress=None)

@@ -26,3 +26,4 @@ class BayeswlInputError(ValueError):
             text += f" (got {value!r})"
         super().__init__(" ".join(text.split()))
         self.source, self.key, self.value = source, key, value
+        self.message = message

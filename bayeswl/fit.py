@@ -141,7 +141,23 @@ def fit_catalogue(
         "logl_max_polished": polished.logl,
         "polish_nfev": polished.nfev,
     }
+    sky = None
+    if "centre_ra" in table.meta and "centre_dec" in table.meta:
+        from astropy.coordinates import SkyCoord
+
+        from .realdata.sky import estimated_sky_positions
+
+        centre = SkyCoord(
+            float(table.meta["centre_ra"]), float(table.meta["centre_dec"]), unit="deg"
+        )
+        sky = {
+            "centre_ra": float(table.meta["centre_ra"]),
+            "centre_dec": float(table.meta["centre_dec"]),
+            "calibration_json": json.dumps(table.meta.get("calibration") or {}),
+            **estimated_sky_positions(list(space.names), est, centre),
+        }
     result = FitResult(
+        sky=sky,
         attrs=attrs,
         param_names=list(space.names),
         samples={

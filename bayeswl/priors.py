@@ -183,6 +183,18 @@ _KINDS: dict[str, tuple[type[Prior], int]] = {
 }
 
 
+def prior_text(prior: Prior) -> str | float:
+    """The YAML form of ``prior`` (the inverse of :func:`parse_prior`): a fixed value is its
+    number, every other prior its call, e.g. ``"uniform(5e+13, 4.9e+15)"``."""
+    if isinstance(prior, Fixed):
+        return float(prior.value)
+    kind = {Gaussian: "gaussian", Uniform: "uniform", LogUniform: "log_uniform", Circle: "circle"}[
+        type(prior)
+    ]
+    args = (prior.x0, prior.y0, prior.radius) if isinstance(prior, Circle) else prior.args
+    return f"{kind}({', '.join(repr(float(a)) for a in args)})"
+
+
 def parse_prior(
     text: object, *, key: str = "", source: str | None = None, scale: float = 1.0
 ) -> Prior:

@@ -59,6 +59,13 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("estimates/ci95", "dataset", "(D, 2) central 95% credible interval"),
     ("truth", "dataset", "(D,) true values where the catalogue is simulated, else NaN"),
     (
+        "sky",
+        "group",
+        "only for sky catalogues: attributes centre_ra, centre_dec [deg] (the "
+        "tangent point) and calibration_json (survey calibration applied); datasets halos (H,), "
+        "estimators (E,), ra and dec (H, E) [deg] of every free halo position",
+    ),
+    (
         "provenance",
         "group",
         "attributes: bayeswl_version, dynesty_version, numpy_version, "
@@ -79,6 +86,7 @@ class FitResult:
     truth: np.ndarray
     provenance: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    sky: dict[str, Any] | None = None
 
     @property
     def logz(self) -> float:
@@ -102,11 +110,12 @@ class FitResult:
         w = self.weights()
         return float(1.0 / np.sum(w * w))
 
-    def to_arviz(self, *, seed: int = 0, n_draws: int | None = None):
+    def to_arviz(self, *, seed: int = 0, n_draws: int | None = None, catalogue=None):
         """An arviz ``DataTree`` with arviz's usual (chain, draw) dimensions: one chain of
         ``n_draws`` equal-weight draws (default: the weights' effective sample size, so draws
         are not mostly repeats), ln L in ``sample_stats``; the truth, units and the model in
-        the tree's attributes (JSON strings)."""
+        the tree's attributes (JSON strings). With ``catalogue`` (the fitted table), its
+        galaxies' x, y [arcsec] and observed e1, e2 go in ``observed_data`` (dim ``galaxy``)."""
         from arviz_base import from_dict
 
         from .estimators import equal_weight_indices
@@ -115,9 +124,13 @@ class FitResult:
         idx = equal_weight_indices(self.samples["logwt"], seed, max(n, 1))
         draws = self.samples["params"][idx]
         post = {nm: draws[None, :, j] for j, nm in enumerate(self.param_names)}
-        dt = from_dict(
-            {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx][None, :]}}
-        )
+        groups = {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx][None, :]}}
+        dims = None
+        if catalogue is not None:
+            groups["observed_data"] = {c: np.asarray(catalogue[c], dtype=float)
+                                       for c in ("x", "y", "e1", "e2")}  # fmt: skip
+            dims = {c: ["galaxy"] for c in ("x", "y", "e1", "e2")}
+        dt = from_dict(groups, dims=dims)
         from .profiles import parameter_units
 
         units = {nm: parameter_units().get(nm.split(".")[-1], "") for nm in self.param_names}
@@ -132,6 +145,9 @@ class FitResult:
                 "logzerr": float(self.logzerr),
             }
         )
+        if self.sky is not None:
+            centre = [float(self.sky["centre_ra"]), float(self.sky["centre_dec"])]
+            dt.attrs["sky_centre_deg"] = centre
         return dt
 
 
@@ -153,6 +169,15 @@ def write_result(path: str | Path, result: FitResult) -> Path:
         g = f.create_group("provenance")
         for k, v in result.provenance.items():
             g.attrs[k] = v
+        if result.sky is not None:
+            g = f.create_group("sky")
+            for k, v in result.sky.items():
+                if k in ("halos", "estimators"):
+                    g.create_dataset(k, data=np.array(v, dtype="S"))
+                elif k in ("ra", "dec"):
+                    g.create_dataset(k, data=np.asarray(v, dtype=float))
+                else:
+                    g.attrs[k] = v
         f.attrs["complete"] = True
     result.path = path
     return path
@@ -176,7 +201,13 @@ def load_result(path: str | Path) -> FitResult:
         est = {k: f[f"estimates/{k}"][()] for k in f["estimates"]}
         truth = f["truth"][()]
         prov = {k: _py(v) for k, v in f["provenance"].attrs.items()}
-    return FitResult(attrs, names, samples, est, truth, prov, path)
+        sky = None
+        if "sky" in f:
+            g = f["sky"]
+            sky = {k: _py(v) for k, v in g.attrs.items()}
+            sky.update({k: [b.decode() for b in g[k][()]] for k in ("halos", "estimators")})
+            sky.update({k: g[k][()] for k in ("ra", "dec")})
+    return FitResult(attrs, names, samples, est, truth, prov, path, sky)
 
 
 def _py(v):

@@ -29,6 +29,18 @@ def summarise(res: FitResult) -> dict:
         k: dict(zip(res.param_names, map(float, res.estimates[k]), strict=True)) for k in ESTIMATORS
     }
     offsets = halo_offsets(est, truth) if truth else {}
+    sky = {}
+    if res.sky is not None:
+        sky = {
+            "centre": {"ra": float(res.sky["centre_ra"]), "dec": float(res.sky["centre_dec"])},
+            "halos": {
+                h: {
+                    k: {"ra": float(res.sky["ra"][i][j]), "dec": float(res.sky["dec"][i][j])}
+                    for j, k in enumerate(res.sky["estimators"])
+                }
+                for i, h in enumerate(res.sky["halos"])
+            },
+        }
     return {
         "model": res.attrs.get("model_name"),
         "logz": res.logz,
@@ -37,6 +49,7 @@ def summarise(res: FitResult) -> dict:
         "information": float(res.attrs["information"]),
         "params": params,
         "offsets": offsets,
+        "sky": sky,
     }
 
 
@@ -57,6 +70,14 @@ def format_summary(s: dict) -> str:
             f"{k} ({v['radial']:+.2f}, {v['tangential']:+.2f})" for k, v in by.items()
         )
         lines.append(f"offset of {halo} (radial, tangential) [arcsec]: {parts}")
+    if s.get("sky"):
+        c = s["sky"]["centre"]
+        lines.append(f"positions on the sky (RA, Dec) [deg], tangent point ({c['ra']:.6f}, "
+                     f"{c['dec']:+.6f}):")  # fmt: skip
+        for halo, by in s["sky"]["halos"].items():
+            parts = ", ".join(f"{k} ({v['ra']:.6f}, {v['dec']:+.6f})" for k, v in by.items()
+                              if k in ("ml", "mean"))  # fmt: skip
+            lines.append(f"  {halo}: {parts}")
     return "\n".join(lines)
 
 

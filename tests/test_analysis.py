@@ -126,7 +126,7 @@ def test_report_renders_with_valid_pngs(tiny_report):
         "delta_mean",
         "estimators",
         "posterior_positions",
-        "pair",
+        "corner",
         "bayes_factors",
         "forecast",
     }
@@ -162,3 +162,85 @@ def test_compare_run_directory(tiny_report):
     out, _ = tiny_report
     c = compare_paths([str(out.parent / "out")], models=["nfw_main_sub", "nfw_main"])
     assert c["n"] == 6 and all("ln_B" in p for p in c["pairs"])
+
+
+def test_study_dataset_matches_the_result_files(tiny_report):
+    """study.nc: every task's offsets as the result files give them, computed here directly."""
+    import xarray as xr
+
+    from bayeswl.batch.store import RunStore
+    from bayeswl.results import load_result
+
+    out, paths = tiny_report
+    rep = json.loads(paths["json"].read_text())
+    ds = xr.open_datatree(out / rep["dataset"], engine="h5netcdf").to_dataset()
+    store = RunStore(out.parent / "out")
+    keys = store.done_keys()
+    assert int(np.isfinite(ds.logz).sum()) == len(keys) == 12
+    for key in keys:
+        config, _, model, real = key.split("/")
+        res = load_result(store.result_path(key))
+        truth = res.truth_fields()
+        if "sub1.x" not in res.param_names:
+            continue
+        # ê_r of the sub-halo: from the main halo's true centre to the sub-halo's
+        d = np.array(
+            [truth["sub1"]["x"] - truth["main"]["x"], truth["sub1"]["y"] - truth["main"]["y"]]
+        )
+        er = d / np.hypot(*d)
+        dx = res.estimate("sub1.x", "ml") - truth["sub1"]["x"]
+        dy = res.estimate("sub1.y", "ml") - truth["sub1"]["y"]
+        mass = float(res.provenance["main_mass"])
+        got = ds.offset.sel(config=config, mass=mass, model=model, realisation=int(real[1:]),
+                            halo="sub1", estimator="ml")  # fmt: skip
+        assert float(got.sel(direction="radial")) == pytest.approx(
+            dx * er[0] + dy * er[1], abs=1e-9
+        )
+        assert float(got.sel(direction="tangential")) == pytest.approx(
+            -dx * er[1] + dy * er[0], abs=1e-9
+        )
+        assert float(ds.logz.sel(config=config, mass=mass, model=model,
+                                 realisation=int(real[1:]))) == pytest.approx(res.logz)  # fmt: skip
+
+
+def test_report_per_configuration_and_weighting(tiny_report):
+    """Per-configuration δ = the mean over realisations; with 2 realisations (< 10) the
+    combined δ is the plain mean, not an inverse-variance one; settings and PDFs are there."""
+    import xarray as xr
+
+    out, paths = tiny_report
+    rep = json.loads(paths["json"].read_text())
+    ds = xr.open_datatree(out / "study.nc", engine="h5netcdf").to_dataset()
+    for p in rep["analysis"]["delta"]["sub1"]["ml"]["radial"]:
+        vals = ds.offset.sel(mass=p["x"], model="nfw_main_sub", halo="sub1", estimator="ml",
+                             direction="radial").values.ravel()  # fmt: skip
+        assert p["per_config"]["circular"]["mean"] == pytest.approx(np.nanmean(vals), abs=1e-12)
+        assert p["per_config"]["circular"]["err"] == pytest.approx(
+            np.nanstd(vals, ddof=1) / np.sqrt(2)
+        )
+        assert p["weighting"].startswith("plain") and p["weighted"] == p["plain"]
+    settings = dict(rep["settings"])
+    assert "form exact" in settings["nfw_main_sub: likelihood"]
+    assert "nlive 20" in settings["nfw_main_sub: sampler (dynesty)"]
+    assert "2 per configuration and mass" in settings["realisations"]
+    assert "Settings" in paths["md"].read_text()
+    for name in rep["figures"].values():
+        assert (out / name).with_suffix(".pdf").read_bytes()[:5] == b"%PDF-"
+
+
+def test_combine_configs_weights_and_agreement():
+    from scipy import stats
+
+    from bayeswl.analysis.bias import MIN_REALISATIONS_FOR_WEIGHTS, combine_configs
+
+    m, e = [0.0, 1.0, 5.0], [0.5, 0.5, 1.0]
+    c = combine_configs(m, e, [MIN_REALISATIONS_FOR_WEIGHTS] * 3)
+    w = 1 / np.array(e) ** 2
+    mw = np.sum(w * m) / w.sum()
+    assert c["weighted"] == pytest.approx(mw) and c["weighting"] == "inverse variance"
+    chi2 = float(np.sum(w * (np.array(m) - mw) ** 2))
+    assert c["agreement_chi2"] == pytest.approx(chi2) and c["agreement_dof"] == 2
+    assert c["agreement_p"] == pytest.approx(stats.chi2.sf(chi2, 2))
+    few = combine_configs(m, e, [3, 30, 30])
+    assert few["weighted"] == few["plain"] == pytest.approx(2.0)
+    assert few["weighted_err"] == pytest.approx(np.sqrt(0.25 + 0.25 + 1.0) / 3)

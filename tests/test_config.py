@@ -165,3 +165,71 @@ def test_flow_style_priors_parse_like_block_style():
     assert model_from_dict(flow, source="flow.yaml").free_parameters() == [
         "h.x", "h.y", "s.x", "s.y", "s.m200"
     ]  # fmt: skip
+
+
+def test_model_priors_take_units_like_field_files():
+    import yaml
+
+    from bayeswl.config import model_from_dict
+    from bayeswl.priors import Fixed, Gaussian, Uniform
+
+    d = yaml.safe_load((REPO / "models/nfw_main.yaml").read_text())
+    d["halos"]["main"].update(
+        x="gaussian(0, 0.5) arcmin", y="0.5 arcmin", m200="uniform(0.5, 49) 1e14 solMass"
+    )
+    pri = model_from_dict(d, source="m.yaml").halos[0].priors
+    assert pri["x"] == Gaussian(0.0, 30.0) and pri["y"] == Fixed(30.0)
+    assert pri["m200"].lo == pytest.approx(0.5e14) and isinstance(pri["m200"], Uniform)
+    d["halos"]["main"]["x"] = "gaussian(0, 0.5) kg"
+    with pytest.raises(
+        BayeswlInputError, match=r"m.yaml: halos.main.x: wrong unit, expected arcsec"
+    ):
+        model_from_dict(d, source="m.yaml")
+
+
+def test_model_built_in_python_is_validated_and_keeps_its_text():
+    from bayeswl.config import LikelihoodSpec, ModelConfig, ModelHalo, load_model
+    from bayeswl.priors import Gaussian, Uniform
+
+    halo = ModelHalo(name="main", profile="nfw", priors={
+        "x": Gaussian(0, 30), "y": Gaussian(0, 30), "m200": Uniform(5e13, 4.9e15),
+        "c200": Uniform(1, 10)})  # fmt: skip
+    m = ModelConfig(name="py", halos=(halo,))
+    again = load_model_text(m.text)
+    assert again.halos == m.halos and again.likelihood == m.likelihood
+    with pytest.raises(BayeswlInputError, match="z_source: sources must lie behind the lens"):
+        ModelConfig(name="bad", halos=(halo,), likelihood=LikelihoodSpec(z_source=0.5))
+    bad = ModelHalo(name="main", profile="nfw", priors={**halo.priors, "c200": Uniform(-1, 10)})
+    with pytest.raises(BayeswlInputError, match="halos.main.c200: prior support leaves"):
+        ModelConfig(name="bad", halos=(bad,))
+    # a YAML model's text is its file, unchanged
+    path = REPO / "models/nfw_main_sub.yaml"
+    assert load_model(path).text == path.read_text()
+
+
+def load_model_text(text: str):
+    import yaml
+
+    from bayeswl.config import model_from_dict
+
+    return model_from_dict(yaml.safe_load(text), source="<text>", text=text)
+
+
+def test_cosmology_by_name():
+    import astropy.cosmology as apc
+    import yaml
+
+    from bayeswl.config import model_from_dict
+    from bayeswl.model import ModelSpace
+
+    d = yaml.safe_load((REPO / "models/nfw_main.yaml").read_text())
+    d["cosmology"] = "Planck18"
+    geo = ModelSpace(model_from_dict(d, source="m.yaml")).geometry
+    assert geo.d_l == pytest.approx(apc.Planck18.angular_diameter_distance(0.6).to_value("Mpc"))
+    assert geo.d_l != pytest.approx(ModelSpace(model_from_dict(
+        {**d, "cosmology": None}, source="m.yaml")).geometry.d_l, rel=1e-3)  # fmt: skip
+    d["cosmology"] = "Planck99"
+    with pytest.raises(
+        BayeswlInputError, match=r"^m.yaml: cosmology: unknown cosmology; known: .*Planck18"
+    ):
+        model_from_dict(d, source="m.yaml")

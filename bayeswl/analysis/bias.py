@@ -19,6 +19,10 @@ import numpy as np
 from scipy import stats
 
 PRIOR_A = 2.0  # arcsec
+#: fewest realisations behind every configuration's error for an inverse-variance weighted
+#: mean: an error from n values is itself uncertain by ~1/√(2(n − 1)) (50% at n = 3), and
+#: weights 1/σ² from such errors favour the configurations whose scatter came out small.
+MIN_REALISATIONS_FOR_WEIGHTS = 10
 
 
 def mean_and_error(values) -> tuple[float, float, int]:
@@ -31,23 +35,48 @@ def mean_and_error(values) -> tuple[float, float, int]:
     return float(v.mean()), err, n
 
 
-def combine_configs(means, errors) -> dict:
-    """Plain and inverse-variance weighted mean over configurations."""
+def combine_configs(means, errors, counts=None) -> dict:
+    """Plain and inverse-variance weighted mean over configurations, and whether the
+    configurations agree.
+
+    ``counts``: realisations behind each configuration's mean. The weighted mean is used only
+    when every configuration rests on at least :data:`MIN_REALISATIONS_FOR_WEIGHTS`; otherwise
+    ``weighted`` repeats the plain mean and ``weighting`` says so. Agreement: χ² of the
+    configuration means about their weighted mean with n_c − 1 degrees of freedom and its
+    p-value (``agreement_p``; None with one configuration or without errors).
+    """
     m = np.asarray(means, float)
     e = np.asarray(errors, float)
+    n = np.full(m.shape, np.inf) if counts is None else np.asarray(counts, float)
     good = np.isfinite(m)
-    m, e = m[good], e[good]
+    m, e, n = m[good], e[good], n[good]
     out = {
         "plain": float(m.mean()) if m.size else math.nan,
         "plain_err": float(np.sqrt(np.sum(e**2)) / m.size) if m.size else math.nan,
+        "agreement_chi2": None,
+        "agreement_dof": None,
+        "agreement_p": None,
     }
     ok = np.isfinite(e) & (e > 0)
-    if ok.any():
+    if ok.sum() > 1:
+        w = 1.0 / e[ok] ** 2
+        mw = float(np.sum(w * m[ok]) / w.sum())
+        chi2 = float(np.sum(w * (m[ok] - mw) ** 2))
+        dof = int(ok.sum() - 1)
+        out.update(
+            agreement_chi2=chi2, agreement_dof=dof, agreement_p=float(stats.chi2.sf(chi2, dof))
+        )
+    if ok.any() and ok.all() and np.all(n >= MIN_REALISATIONS_FOR_WEIGHTS):
         w = 1.0 / e[ok] ** 2
         out["weighted"] = float(np.sum(w * m[ok]) / w.sum())
         out["weighted_err"] = float(1.0 / math.sqrt(w.sum()))
+        out["weighting"] = "inverse variance"
     else:
         out["weighted"], out["weighted_err"] = out["plain"], out["plain_err"]
+        out["weighting"] = (
+            f"plain (fewer than {MIN_REALISATIONS_FOR_WEIGHTS} realisations per configuration)"
+            if ok.any() else "plain (no errors)"
+        )  # fmt: skip
     return out
 
 

@@ -21,6 +21,7 @@ from .calibration import coverage, pit, sbc_summary
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
 from .offsets import posterior_offsets
+from .study_dataset import study_dataset
 
 DIRECTIONS = ("radial", "tangential")
 #: ln B above which a sub-halo counts as detected ("moderate" on the Jeffreys scale).
@@ -94,26 +95,29 @@ def _x_axis(rows):
     return ("mass", masses) if len(masses) > 1 else ("config", sorted({r["config"] for r in rows}))
 
 
-def delta_table(rows, halo, estimator, direction, xvar) -> list[dict]:
-    """δ per x value: per configuration mean ± error over realisations, then combined."""
-    groups: dict = defaultdict(lambda: defaultdict(list))
-    hmass: dict = defaultdict(list)
-    for r in rows:
-        if halo not in r["halos"]:
-            continue
-        x = r["mass"] if xvar == "mass" else r["config"]
-        groups[x][r["config"]].append(r["halos"][halo]["estimates"][estimator][direction])
-        hmass[x].append(r["halo_mass"].get(halo, math.nan))
+def delta_table(ds, model, halo, estimator, direction, xvar) -> list[dict]:
+    """δ per x value from the study dataset: per configuration the mean ± error over
+    realisations, then combined over configurations (:func:`combine_configs`)."""
+    if halo not in ds.halo.values:
+        return []
+    da = ds.offset.sel(model=model, halo=halo, estimator=estimator, direction=direction)
+    hm = ds.halo_mass.sel(model=model, halo=halo)
     out = []
-    for x in sorted(groups):
-        per_cfg = {c: mean_and_error(v) for c, v in sorted(groups[x].items())}
-        comb = combine_configs(
-            [m for m, _, _ in per_cfg.values()], [e for _, e, _ in per_cfg.values()]
-        )
+    for x in ds[xvar].values:
+        sub = da.sel({xvar: x})
+        per_cfg = {}
+        for c in sub.config.values if "config" in sub.dims else [x]:
+            vals = (sub.sel(config=c) if "config" in sub.dims else sub).values.ravel()
+            m, e, n = mean_and_error(vals)
+            if n:
+                per_cfg[str(c)] = (m, e, n)
+        if not per_cfg:
+            continue
+        comb = combine_configs(*zip(*per_cfg.values(), strict=True))
         out.append(
             {
-                "x": x,
-                "halo_mass": float(np.nanmean(hmass[x])),
+                "x": x.item() if hasattr(x, "item") else x,
+                "halo_mass": float(np.nanmean(hm.sel({xvar: x}).values)),
                 "n": int(sum(n for _, _, n in per_cfg.values())),
                 "per_config": {
                     c: {"mean": m, "err": e, "n": n} for c, (m, e, n) in per_cfg.items()
@@ -141,11 +145,14 @@ def analyse(rows: list[dict], store_root: Path) -> dict:
         "halos": halos,
         "ncall_median": float(np.median([r["ncall"] for r in rows])),
         "cpu_s_median": float(np.median([r["runtime_s"] for r in rows])),
+        "realisations_per_cell": _cell_counts(prow, xvar),
     }
+    ds = study_dataset(rows)
     out["delta"] = {
-        h: {e: {d: delta_table(prow, h, e, d, xvar) for d in DIRECTIONS} for e in ESTIMATORS}
+        h: {e: {d: delta_table(ds, prim, h, e, d, xvar) for d in DIRECTIONS} for e in ESTIMATORS}
         for h in halos
     }
+    out["disagreeing_configurations"] = disagreeing_configurations(out["delta"], halos)
     if xvar == "mass":
         fits = {}
         for h in halos:
@@ -178,6 +185,27 @@ def analyse(rows: list[dict], store_root: Path) -> dict:
     out["sbc"] = _sbc(prow)
     out["profile_comparison"] = _profile_comparison(rows, prim, xvar)
     out["forecast"] = _forecast(prow, halos, xvar)
+    return out
+
+
+def _cell_counts(rows, xvar) -> dict[str, int]:
+    """Finished realisations of the primary model per (configuration, x value)."""
+    counts: dict[str, int] = defaultdict(int)
+    for r in rows:
+        counts[f"{r['config']} @ {r['mass'] if xvar == 'mass' else r['config']}"] += 1
+    return dict(counts)
+
+
+def disagreeing_configurations(delta: dict, halos, threshold_p: float = 0.0027) -> list[dict]:
+    """Cells where the configurations disagree beyond ~3σ (agreement p < ``threshold_p``), with
+    each configuration's mean and error, for the report's warning."""
+    out = []
+    for h in halos:
+        for d in DIRECTIONS:
+            for p in delta[h]["ml"][d]:
+                if p.get("agreement_p") is not None and p["agreement_p"] < threshold_p:
+                    out.append({"halo": h, "direction": d, "x": p["x"], "p": p["agreement_p"],
+                                "per_config": p["per_config"]})  # fmt: skip
     return out
 
 

@@ -18,10 +18,9 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
 from ..config import field_from_dict
+from ..shipped import shipped
 from ..simulate import simulate
 from .sky import tangent_to_sky
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def make_sample(
@@ -37,7 +36,7 @@ def make_sample(
     """Write ``n`` catalogues and ``clusters.yaml`` under ``out``; return the cluster file."""
     rng = np.random.default_rng(seed)
     out.mkdir(parents=True, exist_ok=True)
-    base = yaml.safe_load((REPO / "runs/fields/baseline.yaml").read_text())
+    base = yaml.safe_load(shipped("runs/fields/baseline.yaml").read_text())
     clusters = []
     for i in range(n):
         name = f"sim{i:02d}"

@@ -21,7 +21,7 @@ from astropy.table import Table
 from ..batch.runspec import deep_merge
 from ..config import model_from_dict, read_yaml
 from ..errors import BayeswlInputError
-from .sky import ColumnMap, read_sky_catalogue, sky_to_tangent
+from .sky import ColumnMap, parse_column_map, read_sky_catalogue, sky_to_tangent
 
 DEFAULT_PRIORS = {
     "profile": "nfw",
@@ -153,14 +153,7 @@ def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
         for k in ("name", "catalogue", "centre", "peaks"):
             if k not in c:
                 raise BayeswlInputError("missing key", source=src, key=f"{key}.{k}")
-        try:
-            columns = ColumnMap.model_validate(c.get("columns") or {})
-        except Exception as exc:
-            raise BayeswlInputError(
-                f"bad column map: {str(exc).splitlines()[-1].strip()}",
-                source=src,
-                key=f"{key}.columns",
-            ) from None
+        columns = parse_column_map(c.get("columns"), source=src, key=f"{key}.columns")
         peaks = c["peaks"]
         if not isinstance(peaks, dict) or "main" not in peaks:
             raise BayeswlInputError(

@@ -1,15 +1,19 @@
-"""Real shear catalogues on the sky: column maps, shape conventions, tangent-plane projection.
+"""Real shear catalogues on the sky: column maps, calibration, tangent-plane projection.
 
 A catalogue in FITS, ECSV or CSV (anything ``astropy.table.Table.read`` reads) is mapped to
-bayeswl's columns by a column map, converted to CONVENTIONS' χ-type ellipticity with the sign of
-e2 as declared, projected about the cluster centre with astropy (``SkyOffsetFrame``; x = −Δlon
-(west), y = Δlat (north), arcsec), and cleaned: rows with non-finite values, |e| ≥ 1 or outside
-the field are dropped and counted in a warning, never silently.
+bayeswl's columns by a column map, calibrated (survey multiplicative bias m, additive c1/c2,
+metacalibration responses R11/R22, see :func:`calibrate_shapes`), converted to CONVENTIONS'
+χ-type ellipticity with the sign of e2 as declared, projected about the cluster centre with
+astropy (``SkyOffsetFrame``; x = −Δlon (west), y = Δlat (north), arcsec), and cleaned: rows with
+non-finite values, |e| ≥ 1 or outside the field are dropped and counted in a warning, never
+silently.
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import astropy.units as u
@@ -18,6 +22,7 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 from pydantic import BaseModel, ConfigDict
 
+from ..config import pydantic_validate, read_yaml
 from ..errors import BayeswlInputError
 
 
@@ -36,6 +41,76 @@ class ColumnMap(BaseModel):
     ellipticity: Literal["chi", "epsilon"] = "chi"  # χ = (a²−b²)/(a²+b²), ε = (a−b)/(a+b)
     e2_sign: Literal[1, -1] = 1  # −1 for catalogues whose e2 has the opposite sign
     format: str | None = None  # astropy format name, if the suffix does not tell
+    # survey calibration: a column name, or one number for the whole catalogue
+    m: str | float | None = None  # multiplicative bias, e_obs = (1 + m) e + c
+    c1: str | float | None = None  # additive bias, subtracted per galaxy
+    c2: str | float | None = None
+    R11: str | float | None = None  # metacalibration responses (DES), e_obs,i = R_ii e_i + c_i
+    R22: str | float | None = None
+
+
+COLUMN_MAP_KEYS = tuple(ColumnMap.model_fields)
+CALIBRATION_KEYS = ("m", "c1", "c2", "R11", "R22")
+
+
+def parse_column_map(data, *, source: str, key: str = "columns") -> ColumnMap:
+    """A :class:`ColumnMap` from a YAML mapping; an unknown key or a bad value is one line that
+    names the key (an unknown key also lists the allowed ones)."""
+    return pydantic_validate(ColumnMap, data, source=source, prefix=key)
+
+
+def calibrate_shapes(
+    e: np.ndarray,
+    *,
+    m: np.ndarray | float | None = None,
+    c1: np.ndarray | float | None = None,
+    c2: np.ndarray | float | None = None,
+    R11: np.ndarray | float | None = None,
+    R22: np.ndarray | float | None = None,
+    weights: np.ndarray | None = None,
+) -> tuple[np.ndarray, float, dict[str, float]]:
+    """Survey-calibrated complex shapes, in the catalogue's own convention and sign.
+
+    The catalogue's shapes are taken as ``e_obs,i = (1 + m) R_ii e_i + c_i``. The additive
+    bias is subtracted per galaxy; the multiplicative bias and the responses are applied as
+    their (weighted) means over the catalogue, ``e_i = (e_obs,i − c_i) / ((1 + ⟨m⟩) ⟨R_ii⟩)``,
+    as KiDS, HSC and DES prescribe for ensemble shear estimates (a per-galaxy m or R is noisy;
+    dividing by it would bias). Returns the calibrated shapes, the factor
+    ``(1 + ⟨m⟩)(⟨R11⟩ + ⟨R22⟩)/2`` by which per-galaxy shape errors are divided, and the means
+    applied (for provenance).
+    """
+
+    def mean(v) -> float:
+        v = np.broadcast_to(np.asarray(v, dtype=float), e.shape)
+        ok = np.isfinite(v)
+        w = np.ones(e.shape) if weights is None else np.asarray(weights, dtype=float)
+        ok &= np.isfinite(w)
+        return float(np.sum(w[ok] * v[ok]) / np.sum(w[ok]))
+
+    info: dict[str, float] = {}
+    out = np.asarray(e, dtype=complex)
+    if c1 is not None or c2 is not None:
+        out = out - (np.asarray(0.0 if c1 is None else c1, dtype=float)
+                     + 1j * np.asarray(0.0 if c2 is None else c2, dtype=float))  # fmt: skip
+        info["c1_mean"] = mean(0.0 if c1 is None else c1)
+        info["c2_mean"] = mean(0.0 if c2 is None else c2)
+    one_plus_m = 1.0
+    if m is not None:
+        info["m_mean"] = mean(m)
+        one_plus_m = 1.0 + info["m_mean"]
+    r11 = r22 = 1.0
+    if R11 is not None or R22 is not None:
+        r11 = info["R11_mean"] = mean(1.0 if R11 is None else R11)
+        r22 = info["R22_mean"] = mean(1.0 if R22 is None else R22)
+    for name, v in (("1 + <m>", one_plus_m), ("<R11>", r11), ("<R22>", r22)):
+        if not (np.isfinite(v) and v > 0):
+            raise BayeswlInputError(
+                f"calibration gives {name} = {v:.4g}, which must be positive",
+                key="columns.m" if name == "1 + <m>" else f"columns.{name[1:-1]}",
+                value=v,
+            )
+    out = (out.real / (one_plus_m * r11)) + 1j * (out.imag / (one_plus_m * r22))
+    return out, one_plus_m * (r11 + r22) / 2.0, info
 
 
 class DroppedRowsWarning(UserWarning):
@@ -84,8 +159,8 @@ def read_sky_catalogue(
     except (OSError, ValueError) as exc:
         raise BayeswlInputError(f"cannot read catalogue: {exc}", source=src) from None
     needed = {"ra": columns.ra, "dec": columns.dec, "e1": columns.e1, "e2": columns.e2}
-    for opt in ("sigma_e", "weight", "z", "member"):
-        if getattr(columns, opt):
+    for opt in ("sigma_e", "weight", "z", "member", *CALIBRATION_KEYS):
+        if isinstance(getattr(columns, opt), str):
             needed[opt] = getattr(columns, opt)
     for key, col in needed.items():
         if col not in raw.colnames:
@@ -100,16 +175,28 @@ def read_sky_catalogue(
         c = raw[needed[name]]
         return np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
 
-    e = col("e1") + 1j * columns.e2_sign * col("e2")
+    def value(name):  # a calibration column, or one number, or absent
+        v = getattr(columns, name)
+        return col(name) if isinstance(v, str) else v
+
+    weights = col("weight") if "weight" in needed else None
+    try:
+        e, response, calibration = calibrate_shapes(
+            col("e1") + 1j * col("e2"), weights=weights,
+            **{k: value(k) for k in CALIBRATION_KEYS},
+        )  # fmt: skip
+    except BayeswlInputError as exc:
+        raise BayeswlInputError(exc.message, source=src, key=exc.key, value=exc.value) from None
+    e = e.real + 1j * columns.e2_sign * e.imag
     if columns.ellipticity == "epsilon":
         e = epsilon_to_chi(e)
     x, y = sky_to_tangent(col("ra"), col("dec"), centre)
     out = Table({"x": x, "y": y, "e1": e.real, "e2": e.imag})
     if "sigma_e" in needed:
-        out["sigma_e"] = col("sigma_e")
+        out["sigma_e"] = col("sigma_e") / response
     if "weight" in needed:
         with np.errstate(divide="ignore", invalid="ignore"):
-            out["sigma_total"] = 1.0 / np.sqrt(col("weight"))
+            out["sigma_total"] = 1.0 / np.sqrt(col("weight")) / response
     if "z" in needed:
         out["z"] = col("z")
     if "member" in needed:
@@ -142,8 +229,136 @@ def read_sky_catalogue(
             "centre_ra": float(centre.ra.deg),
             "centre_dec": float(centre.dec.deg),
             "dropped": {"non_finite": n_nan, "e_ge_1": n_e, "outside": n_out},
+            "calibration": calibration,
         }
     )
     if len(out) == 0:
         raise BayeswlInputError("no usable galaxies left after cleaning", source=src)
     return out
+
+
+@dataclass(frozen=True)
+class SkyFrame:
+    """How to read a sky catalogue: its column map, the centre of the tangent plane, and the
+    side of the square field kept about it [arcsec] (None: keep every galaxy)."""
+
+    columns: ColumnMap
+    centre: SkyCoord
+    field_size: float | None = None
+    source: str = ""
+
+    def read(self, path: str | Path) -> Table:
+        return read_sky_catalogue(path, self.columns, self.centre, field_size=self.field_size)
+
+
+def parse_centre(value, *, source: str = "command line", key: str = "--centre") -> SkyCoord:
+    """A sky position from ``{ra: deg, dec: deg}``, ``"RA,DEC"`` in degrees, or any string
+    astropy's ``SkyCoord`` reads with its units (``"10h00m24s +2d12m00s"``)."""
+    try:
+        if isinstance(value, dict) and {"ra", "dec"} <= set(value):
+            return SkyCoord(float(value["ra"]) * u.deg, float(value["dec"]) * u.deg)
+        if isinstance(value, str):
+            parts = value.replace(",", " ").split()
+            if len(parts) == 2 and all(_is_number(p) for p in parts):
+                return SkyCoord(float(parts[0]) * u.deg, float(parts[1]) * u.deg)
+            return SkyCoord(value)
+    except (TypeError, ValueError):
+        pass
+    raise BayeswlInputError(
+        "expected a sky position: {ra: deg, dec: deg}, 'RA,DEC' in degrees or '10h00m24s +2d12m'",
+        source=source,
+        key=key,
+        value=value,
+    )
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+_FRAME_KEYS = ("columns", "centre", "field_size")
+
+
+def load_sky_frame(
+    path: str | Path,
+    *,
+    catalogue: str | Path | None = None,
+    cluster: str | None = None,
+    centre: str | None = None,
+) -> SkyFrame:
+    """The :class:`SkyFrame` of a column-map file or of one cluster of a cluster file.
+
+    A column-map file holds ``columns`` (the column map), and optionally ``centre`` and
+    ``field_size``. A cluster file (``clusters: [...]``) gives the cluster named ``cluster``, or
+    the one whose catalogue is ``catalogue``. ``centre`` (command line) overrides the file's.
+    """
+    from ..units import to_value
+
+    src = str(path)
+    data = read_yaml(path)
+    if "clusters" in data:
+        from .clusters import load_clusters
+
+        clusters, _ = load_clusters(path)
+        if cluster is not None:
+            chosen = [c for c in clusters if c.name == cluster]
+        elif catalogue is not None:
+            want = Path(catalogue).resolve()
+            chosen = [c for c in clusters if Path(c.catalogue).resolve() == want]
+        else:
+            chosen = clusters if len(clusters) == 1 else []
+        if len(chosen) != 1:
+            raise BayeswlInputError(
+                f"name one cluster with --cluster (has {', '.join(c.name for c in clusters)})",
+                source=src,
+                key="clusters",
+                value=cluster,
+            )
+        c = chosen[0]
+        return SkyFrame(c.columns, parse_centre(centre) if centre else c.centre, c.field_size, src)
+    for k in data:
+        if k not in _FRAME_KEYS:
+            raise BayeswlInputError(
+                f"unknown key (allowed: {', '.join(_FRAME_KEYS)}, or a cluster file's clusters)",
+                source=src,
+                key=k,
+            )
+    columns = parse_column_map(data.get("columns"), source=src)
+    if centre is not None:
+        where = parse_centre(centre)
+    elif "centre" in data:
+        where = parse_centre(data["centre"], source=src, key="centre")
+    else:
+        raise BayeswlInputError(
+            "a sky catalogue needs a centre: give centre: {ra, dec} here or --centre RA,DEC",
+            source=src,
+            key="centre",
+        )
+    size = data.get("field_size")
+    size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
+    if size is not None and size <= 0:
+        raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
+    return SkyFrame(columns, where, size, src)
+
+
+def estimated_sky_positions(
+    param_names: list[str], estimates: dict[str, np.ndarray], centre: SkyCoord
+) -> dict:
+    """RA/Dec [deg] of every halo with a free position, for each point estimator:
+    ``{"halos": [H], "estimators": [E], "ra": (H, E), "dec": (H, E)}``."""
+    from ..estimators import ESTIMATORS
+
+    halos = [n[:-2] for n in param_names if n.endswith(".x") and f"{n[:-2]}.y" in param_names]
+    ests = [k for k in ESTIMATORS if k in estimates]
+    ra = np.full((len(halos), len(ests)), np.nan)
+    dec = np.full_like(ra, np.nan)
+    for i, h in enumerate(halos):
+        jx, jy = param_names.index(f"{h}.x"), param_names.index(f"{h}.y")
+        xs = [float(estimates[k][jx]) for k in ests]
+        ys = [float(estimates[k][jy]) for k in ests]
+        ra[i], dec[i] = tangent_to_sky(xs, ys, centre)
+    return {"halos": halos, "estimators": ests, "ra": ra, "dec": dec}

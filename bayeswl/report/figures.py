@@ -1,4 +1,7 @@
-"""Figures in the style of the paper (matplotlib, Agg backend, PNG)."""
+"""Figures in the style of the paper (matplotlib, Agg backend): each as PNG and as PDF beside it.
+
+Masses on axes are in 10¹⁴ M☉, positions in arcsec on the tangent plane (x west, y north).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +14,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..cosmology import LensGeometry  # noqa: E402
+from ..estimators import CREDIBLE_LEVELS  # noqa: E402
 from ..lensing import halos_from_truth, reduced_shear, total_kappa_gamma  # noqa: E402
+
+CORNER_LEVELS = CREDIBLE_LEVELS
 
 
 def shear_whiskers(
@@ -23,8 +29,10 @@ def shear_whiskers(
     n_grid: int = 25,
     out: str | Path,
     title: str = "",
+    result=None,
 ) -> Path:
-    """The reduced-shear whisker map of the paper's Fig. 1: sticks of length ∝ |g| at arg(g)/2."""
+    """The reduced-shear whisker map of the paper's Fig. 1: sticks of length ∝ |g| at arg(g)/2;
+    with ``result`` (a fit), its posterior-mean positions with 68% intervals are marked."""
     halos = halos_from_truth(truth)
     half = field_size / 2.0
     ax1 = np.linspace(-half, half, n_grid)
@@ -36,21 +44,7 @@ def shear_whiskers(
     amp, ang = np.abs(g), 0.5 * np.angle(g)
     scale = 0.8 * (ax1[1] - ax1[0]) / max(np.percentile(amp, 95), 1e-12)
     fig, ax = plt.subplots(figsize=(6.2, 6))
-    ax.quiver(
-        gx.ravel(),
-        gy.ravel(),
-        amp * np.cos(ang),
-        amp * np.sin(ang),
-        angles="xy",
-        scale_units="xy",
-        scale=1.0 / scale,
-        headwidth=0,
-        headlength=0,
-        headaxislength=0,
-        pivot="middle",
-        width=0.004,
-        color="k",
-    )
+    _whiskers(ax, gx.ravel(), gy.ravel(), amp, ang, scale)
     for name, s in truth.items():
         ax.plot(
             s["x"],
@@ -59,27 +53,85 @@ def shear_whiskers(
             mfc="none",
             ms=14,
             mew=1.5,
-            label=f"{name}: {s['profile']} M200={s['m200']:.2g}",
+            label=f"{name}: {s['profile']} M200 = {s['m200'] / 1e14:.3g}×10¹⁴ M☉",
         )
+    _mark_fit(ax, result)
+    _finish_whisker_map(
+        fig, ax, half, scale, "|g|",
+        title or f"reduced shear, z_lens={geometry.z_lens}, z_s={z_source}",
+    )  # fmt: skip
+    return _save(fig, out)
+
+
+def _whiskers(ax, x, y, amp, ang, scale: float) -> None:
+    ax.quiver(x, y, amp * np.cos(ang), amp * np.sin(ang), angles="xy", scale_units="xy",
+              scale=1.0 / scale, headwidth=0, headlength=0, headaxislength=0, pivot="middle",
+              width=0.004, color="k")  # fmt: skip
+
+
+def _finish_whisker_map(fig, ax, half: float, scale: float, what: str, title: str) -> None:
     ref = 0.1
     ax.plot(
         [-half * 0.95, -half * 0.95 + ref * scale], [-half * 1.08] * 2, "k-", lw=2, clip_on=False
     )
-    ax.text(-half * 0.95 + ref * scale + 3, -half * 1.08, f"|g| = {ref}", va="center", fontsize=8)
+    ax.text(-half * 0.95 + ref * scale + 3, -half * 1.08, f"{what} = {ref}", va="center",
+            fontsize=8)  # fmt: skip
     ax.set(
         xlim=(-half * 1.05, half * 1.05),
         ylim=(-half * 1.05, half * 1.05),
         aspect="equal",
         xlabel="x [arcsec] (west →)",
         ylabel="y [arcsec] (north ↑)",
-        title=title or f"reduced shear, z_lens={geometry.z_lens}, z_s={z_source}",
+        title=title,
     )
-    ax.legend(loc="upper right", fontsize=7)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=7)
+
+
+def _mark_fit(ax, result) -> None:
+    """Posterior-mean halo positions of a fit with their central 68% intervals."""
+    if result is None:
+        return
+    names = result.param_names
+    for i, h in enumerate(n[:-2] for n in names if n.endswith(".x")):
+        if f"{h}.y" not in names:
+            continue
+        jx, jy = names.index(f"{h}.x"), names.index(f"{h}.y")
+        mx, my = result.estimates["mean"][jx], result.estimates["mean"][jy]
+        (x0, x1), (y0, y1) = result.estimates["ci68"][jx], result.estimates["ci68"][jy]
+        ax.errorbar(mx, my, xerr=[[mx - x0], [x1 - mx]], yerr=[[my - y0], [y1 - my]], fmt="+",
+                    color=f"C{i + 3}", ms=10, mew=1.5, capsize=3,
+                    label=f"{h}: posterior mean, 68%")  # fmt: skip
+
+
+def observed_shear_map(
+    table, *, out: str | Path, n_grid: int = 12, result=None, title: str = ""
+) -> Path:
+    """Whiskers of the mean observed shape ⟨χ⟩/2 (≈ g for χ-type shapes) in square cells, for a
+    catalogue without a known truth (a survey field); with ``result``, its fitted positions."""
+    x, y = np.asarray(table["x"], float), np.asarray(table["y"], float)
+    e = np.asarray(table["e1"], float) + 1j * np.asarray(table["e2"], float)
+    half = float(max(np.max(np.abs(x)), np.max(np.abs(y))))
+    edges = np.linspace(-half, half, n_grid + 1)
+    ix = np.clip(np.searchsorted(edges, x) - 1, 0, n_grid - 1)
+    iy = np.clip(np.searchsorted(edges, y) - 1, 0, n_grid - 1)
+    cell = iy * n_grid + ix
+    count = np.bincount(cell, minlength=n_grid * n_grid)
+    mean_e = (np.bincount(cell, e.real, n_grid * n_grid)
+              + 1j * np.bincount(cell, e.imag, n_grid * n_grid)) / np.maximum(count, 1)  # fmt: skip
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    gx, gy = np.meshgrid(centres, centres)
+    g = np.where(count > 0, mean_e / 2.0, 0.0)
+    amp, ang = np.abs(g), 0.5 * np.angle(g)
+    scale = 0.8 * (edges[1] - edges[0]) / max(np.percentile(amp, 95), 1e-12)
+    fig, ax = plt.subplots(figsize=(6.2, 6))
+    _whiskers(ax, gx.ravel(), gy.ravel(), amp, ang, scale)
+    _mark_fit(ax, result)
+    _finish_whisker_map(
+        fig, ax, half, scale, "<χ>/2",
+        f"{title}: mean observed shape in {n_grid}×{n_grid} cells ({len(x)} galaxies)",
+    )  # fmt: skip
+    return _save(fig, out)
 
 
 _EST_STYLE = {
@@ -92,9 +144,11 @@ _EST_STYLE = {
 
 
 def _save(fig, out: Path) -> Path:
+    """Save ``fig`` as ``out`` (PNG) and as a PDF beside it (vector, for a paper)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100, bbox_inches="tight")
+    fig.savefig(out, dpi=110, bbox_inches="tight")
+    fig.savefig(out.with_suffix(".pdf"), bbox_inches="tight")
     plt.close(fig)
     return out
 
@@ -118,6 +172,13 @@ def delta_figure(analysis: dict, out: Path, *, estimator: str = "ml") -> Path:
                 dx = shift
             y = np.array([p["weighted"] for p in t])
             e = np.array([p["weighted_err"] for p in t])
+            cfgs = sorted({c for p in t for c in p["per_config"]})
+            for k, c in enumerate(cfgs):  # each configuration, faint, spread about the point
+                off = dx + (k - (len(cfgs) - 1) / 2) * abs(dx) * 0.25
+                cy = [p["per_config"].get(c, {}).get("mean", np.nan) for p in t]
+                ce = [p["per_config"].get(c, {}).get("err", np.nan) for p in t]
+                ax.errorbar(x + off, cy, yerr=ce, fmt=mk, color=col, ms=2.5, alpha=0.35,
+                            elinewidth=0.6, capsize=0)  # fmt: skip
             ax.errorbar(x + dx, y, yerr=e, fmt=mk, color=col, ms=4, capsize=2, label=f"δ {d}")
             fit = (analysis.get("bias_fits") or {}).get(h, {}).get(estimator, {}).get(d)
             if fit and "constant" in fit:
@@ -186,7 +247,8 @@ def posterior_positions_figure(res, out: Path) -> Path:
     return _save(fig, out)
 
 
-def bayes_factor_figure(comparison: dict, xvar: str, out: Path) -> Path:
+def bayes_factor_figure(comparison: dict, xvar: str, out: Path, *, threshold: float) -> Path:
+    """ln B per catalogue; dashed: ±``threshold``, the report's detection level."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for i, (name, c) in enumerate(comparison.items()):
         labels = sorted({p["mass"] if xvar == "mass" else p["config"] for p in c["pairs"]})
@@ -206,6 +268,10 @@ def bayes_factor_figure(comparison: dict, xvar: str, out: Path) -> Path:
             label=f"ln B({c['A']} vs {name})",
         )
     ax.axhline(0, color="k", lw=0.8)
+    for level in (threshold, -threshold):
+        ax.axhline(level, color="0.4", lw=0.8, ls="--")
+    ax.text(1.0, threshold, f" ln B = ±{threshold:g}", transform=ax.get_yaxis_transform(),
+            fontsize=7, va="center", color="0.3")  # fmt: skip
     ax.set_xlabel("main M200 [10¹⁴ M☉]" if xvar == "mass" else "configuration")
     ax.set_ylabel("ln Bayes factor")
     ax.legend(fontsize=7)
@@ -238,16 +304,96 @@ def forecast_figure(forecast: dict, xvar: str, out: Path) -> Path:
     return _save(fig, out)
 
 
-def pair_figure(res, out: Path, *, var_names: list[str] | None = None) -> Path:
-    """arviz-plots pair plot of the positions of one fit."""
-    import arviz_plots as azp
+def display_scale(name: str) -> tuple[float, str]:
+    """Divisor and axis label of a parameter ``halo.param``: masses in 10¹⁴ M☉, positions in
+    arcsec, angles in degrees (units from the profiles' own tables)."""
+    from ..profiles import parameter_units
 
-    dt = res.to_arviz(seed=0)
-    names = var_names or [n for n in res.param_names if n.endswith((".x", ".y"))]
-    pm = azp.plot_pair(dt, var_names=names, backend="matplotlib")
-    pm.savefig(out)
-    plt.close("all")
-    return Path(out)
+    unit = parameter_units().get(name.split(".")[-1], "")
+    if unit == "solMass":
+        return 1e14, f"{name} [10¹⁴ M☉]"
+    return 1.0, f"{name} [{unit}]" if unit else name
+
+
+def credible_levels(density: np.ndarray, probabilities=CORNER_LEVELS) -> list[float]:
+    """Density thresholds enclosing ``probabilities`` of the mass of a binned density (highest
+    density first): the contour levels of the 68% and 95% highest-posterior-density regions."""
+    flat = np.sort(np.asarray(density, float).ravel())[::-1]
+    cum = np.cumsum(flat) / flat.sum()
+    return [float(flat[min(np.searchsorted(cum, p), flat.size - 1)]) for p in probabilities]
+
+
+def corner_figure(res, out: Path, *, var_names: list[str] | None = None, bins: int = 30) -> Path:
+    """Corner plot of one fit from its weighted samples: marginal histograms on the diagonal,
+    68% and 95% highest-density contours below it, the truth (where known) as lines, masses
+    in 10¹⁴ M☉."""
+    from scipy.ndimage import gaussian_filter
+
+    from ..estimators import weighted_quantile
+
+    names = var_names or list(res.param_names)
+    idx = [res.param_names.index(n) for n in names]
+    w = res.weights()
+    scales = [display_scale(n) for n in names]
+    data = [res.samples["params"][:, j] / scales[k][0] for k, j in enumerate(idx)]
+    truth = [res.truth[j] / scales[k][0] for k, j in enumerate(idx)]
+    ranges = []
+    for d, t in zip(data, truth, strict=True):
+        lo, hi = weighted_quantile(d, w, [0.002, 0.998])
+        if np.isfinite(t):  # keep the truth in view, however far out
+            pad = 0.05 * (max(hi, t) - min(lo, t))
+            lo, hi = min(lo, t - pad), max(hi, t + pad)
+        ranges.append((float(lo), float(hi)))
+    n = len(names)
+    fig, axes = plt.subplots(n, n, figsize=(1.9 * n + 1, 1.9 * n + 1), squeeze=False)
+    for i in range(n):
+        for k in range(n):
+            ax = axes[i, k]
+            if k > i:
+                ax.axis("off")
+                continue
+            if i == k:
+                ax.hist(data[i], bins=bins, range=ranges[i], weights=w, histtype="step",
+                        color="k")  # fmt: skip
+                for q in weighted_quantile(data[i], w, [0.16, 0.5, 0.84]):
+                    ax.axvline(q, color="0.4", ls="--", lw=0.8)
+                ax.set_yticks([])
+            else:
+                h, xe, ye = np.histogram2d(data[k], data[i], bins=bins, weights=w,
+                                           range=[ranges[k], ranges[i]])  # fmt: skip
+                h = gaussian_filter(h, 0.8)
+                levels = sorted(set(credible_levels(h)))
+                if len(levels) == 2 and levels[0] < levels[1] < h.max():
+                    xc, yc = 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1])
+                    ax.contourf(xc, yc, h.T, levels=[*levels, h.max()], colors=["C0"],
+                                alpha=0.25)  # fmt: skip
+                    ax.contour(xc, yc, h.T, levels=levels, colors=["C0"], linewidths=[0.8, 1.2])
+                if np.isfinite(truth[k]):
+                    ax.axvline(truth[k], color="C3", lw=1)
+                if np.isfinite(truth[i]):
+                    ax.axhline(truth[i], color="C3", lw=1)
+                if np.isfinite(truth[k]) and np.isfinite(truth[i]):
+                    ax.plot(truth[k], truth[i], "s", color="C3", ms=3)
+                ax.set_ylim(ranges[i])
+            if i == k and np.isfinite(truth[i]):
+                ax.axvline(truth[i], color="C3", lw=1)
+            ax.set_xlim(ranges[k])
+            ax.tick_params(labelsize=6)
+            if i == n - 1:
+                ax.set_xlabel(scales[k][1], fontsize=7)
+            else:
+                ax.set_xticklabels([])
+            if k == 0 and i > 0:
+                ax.set_ylabel(scales[i][1], fontsize=7)
+            elif k > 0:
+                ax.set_yticklabels([])
+    fig.subplots_adjust(top=0.95, hspace=0.08, wspace=0.08)
+    fig.suptitle(
+        f"{res.attrs.get('model_name', '')}: 68% and 95% credible regions; truth in red; "
+        "dashed: 16/50/84% quantiles",
+        fontsize=9,
+    )
+    return _save(fig, out)
 
 
 def rank_histogram_figure(sbc: dict, out: Path) -> Path:

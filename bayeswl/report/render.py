@@ -7,8 +7,11 @@ import json
 import math
 from pathlib import Path
 
+import yaml
+
 from .. import __version__
-from ..analysis.study_numbers import DIRECTIONS, analyse, collect
+from ..analysis.bias import MIN_REALISATIONS_FOR_WEIGHTS
+from ..analysis.study_numbers import DETECTION_LN_B, DIRECTIONS, analyse, collect
 from ..batch.store import RunStore
 from ..catalogue import plain
 from ..errors import BayeswlInputError
@@ -17,6 +20,10 @@ from ..results import load_result
 from . import figures
 
 SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
+CORNER_CAPTION = (
+    "Corner plot of the posterior (weighted samples): 68% and 95% highest-density regions, "
+    "truth in red, masses in 10¹⁴ M☉."
+)
 
 
 def _fmt(v, nd=2, sign=True):
@@ -54,32 +61,82 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     figs["posterior_positions"] = figures.posterior_positions_figure(
         first_res, out / "posterior_positions.png"
     )
-    figs["pair"] = figures.pair_figure(first_res, out / "pair_positions.png")
+    figs["corner"] = figures.corner_figure(first_res, out / "corner.png")
     if a["sbc"]["parameters"]:
         figs["sbc_ranks"] = figures.rank_histogram_figure(a["sbc"], out / "sbc_ranks.png")
     if a["profile_comparison"]:
         figs["bayes_factors"] = figures.bayes_factor_figure(
-            a["profile_comparison"], a["x_axis"], out / "bayes_factors.png"
+            a["profile_comparison"],
+            a["x_axis"],
+            out / "bayes_factors.png",
+            threshold=DETECTION_LN_B,
         )
     if a["forecast"].get("per_x"):
         figs["forecast"] = figures.forecast_figure(a["forecast"], a["x_axis"], out / "forecast.png")
     import arviz as az
 
     summ = az.summary(first_res.to_arviz(seed=0), kind="stats", ci_prob=0.68, ci_kind="eti")
+    per_model = [load_result(store.result_path(next(r for r in rows if r["model"] == m)["key"]))
+                 for m in a["models"]]  # fmt: skip
+    man = yaml.safe_load((run_dir / "run.yaml").read_text()) or {}
+    run_cfg_text = man.get("run_yaml", "") or ""
+    run_cfg = yaml.safe_load(run_cfg_text or "{}") or {}
+    n_real = sorted({n for n in a["realisations_per_cell"].values()})
+    study = [
+        ("run", f"{run_cfg.get('name', run_dir.name)}, run seed {run_cfg.get('seed')}"),
+        ("realisations", f"{', '.join(map(str, n_real))} per configuration and mass "
+         f"({len(a['configs'])} configurations × {len(a['x_values'])} {a['x_axis']} values)"),
+    ]  # fmt: skip
+    from ..analysis.study_dataset import study_dataset, write_study
+
+    write_study(study_dataset(rows, run_yaml=run_cfg_text), out / "study.nc")
     report = {
         "bayeswl_version": __version__,
         "run_dir": str(run_dir),
         "status": {k: v for k, v in status.items() if k != "failed_keys"},
         "analysis": a,
         "first_fit": {"key": first["key"], "arviz_summary": json.loads(summ.to_json())},
+        "settings": settings_rows(per_model, study),
         "figures": {k: v.name for k, v in figs.items()},
+        "dataset": "study.nc",
     }
     report = plain(report, nonfinite_to_none=True)
     (out / "report.json").write_text(json.dumps(report, indent=1))
     blocks = _blocks(a, report, figs, summ)
-    (out / "report.md").write_text(_markdown(blocks))
-    (out / "report.html").write_text(_html(blocks))
+    (out / "report.md").write_text(markdown_page(blocks))
+    (out / "report.html").write_text(html_page(blocks))
     return {"md": out / "report.md", "html": out / "report.html", "json": out / "report.json"}
+
+
+def settings_rows(results: list, extra: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
+    """What fits rest on, as (setting, value) rows: likelihood form and settings, sampler
+    settings, seeds, catalogue, and the versions of bayeswl and of the libraries it used
+    (``results``: one FitResult per model, or one)."""
+    import arviz
+    import astropy
+    import scipy
+
+    rows: list[tuple[str, str]] = list(extra)
+    for res in results:
+        name = res.attrs.get("model_name", "")
+        model = yaml.safe_load(res.provenance.get("model_yaml", "") or "{}") or {}
+        like = model.get("likelihood") or {}
+        sampler = json.loads(res.provenance.get("sampler_json", "{}") or "{}")
+        rows.append((f"{name}: likelihood", f"form {res.attrs.get('likelihood_form', '?')}, " +
+                     ", ".join(f"{k} {v}" for k, v in like.items() if k != "form")))  # fmt: skip
+        keys = ("method", "nlive", "bound", "sample", "walks", "slices", "dlogz", "seed")
+        used = ", ".join(f"{k} {sampler[k]}" for k in keys if sampler.get(k) is not None)
+        rows.append((f"{name}: sampler (dynesty)", used))
+    first = results[0]
+    prov = first.provenance
+    if prov.get("catalogue_path"):
+        rows.append(("catalogue", f"{prov['catalogue_path']} (sha256 "
+                     f"{str(prov.get('catalogue_sha256', ''))[:12]}…)"))  # fmt: skip
+    rows.append(("versions (fit)", f"bayeswl {prov.get('bayeswl_version')}, dynesty "
+                 f"{prov.get('dynesty_version')}, numpy {prov.get('numpy_version')}"))  # fmt: skip
+    rows.append(("versions (report)", f"bayeswl {__version__}, arviz {arviz.__version__}, "
+                 f"astropy {astropy.__version__}, scipy {scipy.__version__}"))  # fmt: skip
+    return rows
 
 
 def _blocks(a, report, figs, summ) -> list[tuple]:
@@ -103,54 +160,95 @@ def _intro_section(a, report, figs, summ) -> list[tuple]:
     ]
 
 
+def _settings_section(a, report, figs, summ) -> list[tuple]:
+    """Sampler and likelihood settings, realisations, seeds, versions."""
+    return [
+        ("h2", "Settings"),
+        (
+            "table",
+            (
+                "what the numbers below rest on",
+                ["setting", "value"],
+                [list(r) for r in report["settings"]],
+            ),
+        ),  # fmt: skip
+    ]
+
+
+def _p(v) -> str:
+    return "–" if v is None else f"{v:.3f}"
+
+
 def _delta_section(a, report, figs, summ) -> list[tuple]:
-    """Position bias δ per halo, estimator and direction, with its figures."""
-    b: list[tuple] = []
-    b.append(("h2", "Position bias δ (maximum likelihood)"))
+    """Position bias δ per halo: per configuration first, then combined, with its figures."""
+    b: list[tuple] = [("h2", "Position bias δ (maximum likelihood)")]
     b.append(
         (
             "p",
-            "δ = ⟨⟨r_meas − r_true⟩ over realisations⟩ over configurations, radial "
-            "(positive away from the cluster) and tangential; plain and inverse-variance "
-            "weighted means over configurations, errors in the mean.",
+            "Per configuration: the mean of r_meas − r_true over realisations and its error in "
+            "the mean, radial (positive away from the cluster) and tangential. Combined: δ = "
+            "⟨per-configuration means⟩, plain and inverse-variance weighted (weights only where "
+            f"every configuration rests on ≥ {MIN_REALISATIONS_FOR_WEIGHTS} realisations, "
+            "otherwise the plain mean); 'agree p': the χ² test that the configurations share "
+            "one δ.",
         )
     )
-    for h in a["halos"]:
-        rows = []
-        for i, p in enumerate(a["delta"][h]["ml"]["radial"]):
-            t = a["delta"][h]["ml"]["tangential"][i]
-            rows.append(
-                [
-                    _xlabel(a, p["x"]),
-                    p["n"],
-                    _pm(p["plain"], p["plain_err"]),
-                    _pm(p["weighted"], p["weighted_err"]),
-                    _pm(t["weighted"], t["weighted_err"]),
-                ]
+    dis = a.get("disagreeing_configurations") or []
+    if dis:
+        parts = []
+        for d in dis:
+            cfgs = ", ".join(f"{c} {_pm(v['mean'], v['err'])}″" for c, v in d["per_config"].items())
+            parts.append(f"{d['halo']} {d['direction']} at {_xlabel(a, d['x'])} (p = {d['p']:.1e}:"
+                         f" {cfgs})")  # fmt: skip
+        b.append(
+            (
+                "p",
+                "WARNING: the configurations disagree beyond 3σ, so the combined δ "
+                "hides a configuration-dependent bias: " + "; ".join(parts) + ".",
             )
+        )
+    for h in a["halos"]:
+        rad, tan = a["delta"][h]["ml"]["radial"], a["delta"][h]["ml"]["tangential"]
+        rows = [
+            [_xlabel(a, p["x"]), c, v["n"], _pm(v["mean"], v["err"]),
+             _pm(t["per_config"][c]["mean"], t["per_config"][c]["err"])]
+            for p, t in zip(rad, tan, strict=True)
+            for c, v in p["per_config"].items()
+        ]  # fmt: skip
         b.append(
             (
                 "table",
                 (
-                    f"{h}",
-                    [
-                        a["x_axis"],
-                        "n",
-                        "radial (plain)",
-                        "radial (weighted)",
-                        "tangential (weighted)",
-                    ],
+                    f"{h}: per configuration [arcsec]",
+                    [a["x_axis"], "configuration", "n", "radial", "tangential"],
                     rows,
                 ),
             )
         )
+        rows = [
+            [_xlabel(a, p["x"]), p["n"], _pm(p["plain"], p["plain_err"]),
+             _pm(p["weighted"], p["weighted_err"]), _pm(t["weighted"], t["weighted_err"]),
+             p["weighting"], f"{_p(p['agreement_p'])} / {_p(t['agreement_p'])}"]
+            for p, t in zip(rad, tan, strict=True)
+        ]  # fmt: skip
+        b.append(
+            (
+                "table",
+                (
+                    f"{h}: combined over configurations [arcsec]",
+                    [a["x_axis"], "n", "radial (plain)", "radial (combined)",
+                     "tangential (combined)", "weighting", "agree p (rad / tan)"],
+                    rows,
+                ),
+            )
+        )  # fmt: skip
     b.append(
         (
             "img",
             (
                 "delta_ml.png",
-                "δ against mass (or configuration), as the paper's Figs 3-9; "
-                "dashed: the constant-bias fit and its 1σ band.",
+                "δ against mass (or configuration), as the paper's Figs 3-9; small markers: "
+                "each configuration; dashed: the constant-bias fit and its 1σ band.",
             ),
         )
     )
@@ -331,7 +429,16 @@ def _comparison_section(a, report, figs, summ) -> list[tuple]:
                         ),
                     )
                 )
-        b.append(("img", ("bayes_factors.png", "ln B per catalogue against mass.")))
+        b.append(
+            (
+                "img",
+                (
+                    "bayes_factors.png",
+                    f"ln B per catalogue against mass; dashed: "
+                    f"ln B = ±{DETECTION_LN_B:g}, the detection level.",
+                ),
+            )
+        )
     return b
 
 
@@ -379,7 +486,7 @@ def _one_fit_section(a, report, figs, summ) -> list[tuple]:
             ),
         )
     )
-    b.append(("img", ("pair_positions.png", "arviz pair plot of the positions.")))
+    b.append(("img", ("corner.png", CORNER_CAPTION)))
     cols = list(summ.columns)
     b.append(
         (
@@ -443,6 +550,7 @@ def _sbc_section(a, report, figs, summ) -> list[tuple]:
 #: summary) returning (kind, payload) blocks: h, p, table (header, rows), img (name, caption)
 SECTIONS = (
     _intro_section,
+    _settings_section,
     _delta_section,
     _bias_fit_section,
     _estimator_section,
@@ -454,7 +562,7 @@ SECTIONS = (
 )
 
 
-def _markdown(blocks) -> str:
+def markdown_page(blocks) -> str:
     out = []
     for kind, p in blocks:
         if kind == "h1":
@@ -476,7 +584,7 @@ def _markdown(blocks) -> str:
     return "\n".join(out)
 
 
-def _html(blocks) -> str:
+def html_page(blocks) -> str:
     e = html.escape
     out = [
         "<!doctype html><html><head><meta charset='utf-8'><title>bayeswl report</title>",

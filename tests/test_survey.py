@@ -1,0 +1,171 @@
+"""Survey catalogues through every command: column maps, calibration columns, RA/Dec outputs."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from astropy.coordinates import SkyCoord
+from astropy.table import Table
+
+from bayeswl.catalogue import read_catalogue
+from bayeswl.cli import main
+from bayeswl.errors import BayeswlInputError
+from bayeswl.realdata.sky import (
+    COLUMN_MAP_KEYS,
+    calibrate_shapes,
+    load_sky_frame,
+    parse_column_map,
+    tangent_to_sky,
+)
+
+from .conftest import REPO
+
+EXAMPLE = REPO / "examples/survey"
+
+
+def test_calibration_inverts_the_survey_forward_model():
+    rng = np.random.default_rng(5)
+    n = 500
+    e = 0.3 * (rng.normal(size=n) + 1j * rng.normal(size=n))
+    w = rng.uniform(0.5, 2.0, n)
+    r11, r22 = rng.normal(0.7, 0.1, n), rng.normal(0.65, 0.1, n)
+    c1, c2 = rng.normal(1e-3, 1e-3, n), rng.normal(0, 1e-3, n)
+    m = rng.normal(-0.02, 0.01, n)
+    # the forward model with the weighted means written out independently
+    wm = lambda v: np.sum(w * v) / np.sum(w)  # noqa: E731
+    obs = (1 + wm(m)) * (wm(r11) * e.real + 1j * wm(r22) * e.imag) + (c1 + 1j * c2)
+    back, response, info = calibrate_shapes(obs, m=m, c1=c1, c2=c2, R11=r11, R22=r22, weights=w)
+    assert np.max(np.abs(back - e)) < 1e-14
+    assert response == pytest.approx((1 + wm(m)) * (wm(r11) + wm(r22)) / 2, rel=1e-14)
+    assert info["R11_mean"] == pytest.approx(wm(r11), rel=1e-14)
+    # one number for the whole catalogue works like a constant column
+    back, _, _ = calibrate_shapes((1 - 0.1) * e + 0.01, m=-0.1, c1=0.01)
+    assert np.max(np.abs(back - e)) < 1e-14
+
+
+def test_non_positive_response_is_one_line():
+    with pytest.raises(BayeswlInputError, match=r"columns\.R11.*must be positive"):
+        calibrate_shapes(np.zeros(3, complex), R11=np.array([0.0, 0.0, 0.0]))
+
+
+def test_unknown_column_map_key_lists_the_allowed_keys(tmp_path):
+    with pytest.raises(BayeswlInputError) as err:
+        parse_column_map({"ra": "RA", "shear_m": "M"}, source="map.yaml")
+    msg = str(err.value)
+    assert "\n" not in msg and "map.yaml: columns.shear_m: unknown key" in msg
+    assert all(k in msg for k in COLUMN_MAP_KEYS)
+    assert "pydantic" not in msg
+    with pytest.raises(BayeswlInputError, match=r"columns\.e2_sign"):
+        parse_column_map({"e2_sign": 2}, source="map.yaml")
+
+
+def test_shipped_example_is_what_the_simulator_makes(tmp_path):
+    from bayeswl.realdata.survey_example import make_survey_example
+
+    make_survey_example(tmp_path)
+    a, b = Table.read(EXAMPLE / "survey.fits"), Table.read(tmp_path / "survey.fits")
+    assert a.colnames == b.colnames
+    for c in a.colnames:
+        assert np.array_equal(np.asarray(a[c]), np.asarray(b[c])), c
+    for f in ("columns.yaml", "truth.yaml"):
+        assert (EXAMPLE / f).read_text() == (tmp_path / f).read_text()
+
+
+def test_example_reads_back_to_the_simulated_catalogue():
+    """Calibration undone and projection inverted: the simulator's own shapes and positions."""
+    from bayeswl.config import load_field
+    from bayeswl.simulate import simulate
+
+    t = read_catalogue(EXAMPLE / "survey.fits", sky=load_sky_frame(EXAMPLE / "columns.yaml"))
+    s = simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0, seed=2026)
+    assert len(t) == len(s)
+    assert np.max(np.abs(t["x"] - s["x"])) < 1e-6 and np.max(np.abs(t["y"] - s["y"])) < 1e-6
+    assert np.max(np.abs(t["e1"] - s["e1"])) < 1e-12 and np.max(np.abs(t["e2"] - s["e2"])) < 1e-12
+    # weights 1/(R σ)²: the per-galaxy error of the calibrated shapes is σ_int
+    assert np.allclose(t["sigma_total"], 0.3, rtol=1e-12)
+    assert t.meta["calibration"]["m_mean"] == -0.015
+
+
+def test_sky_catalogue_without_a_column_map_says_how(tmp_path):
+    with pytest.raises(BayeswlInputError, match=r"x: missing column; it has sky columns \(RA, DEC"):
+        read_catalogue(EXAMPLE / "survey.fits")
+
+
+def test_centre_and_cluster_file(tmp_path):
+    frame = load_sky_frame(EXAMPLE / "columns.yaml", centre="150.2, 2.3")
+    assert frame.centre.ra.deg == pytest.approx(150.2)
+    frame = load_sky_frame(EXAMPLE / "columns.yaml", centre="10h00m24s +2d12m00s")
+    assert frame.centre.ra.deg == pytest.approx(150.1) and frame.centre.dec.deg == pytest.approx(
+        2.2
+    )
+    with pytest.raises(BayeswlInputError, match="--centre: expected a sky position"):
+        load_sky_frame(EXAMPLE / "columns.yaml", centre="north")
+    no_centre = tmp_path / "map.yaml"
+    no_centre.write_text(yaml.safe_dump({"columns": {"ra": "RA"}}))
+    with pytest.raises(BayeswlInputError, match="needs a centre"):
+        load_sky_frame(no_centre)
+    clusters = tmp_path / "clusters.yaml"
+    cols = yaml.safe_load((EXAMPLE / "columns.yaml").read_text())
+    clusters.write_text(
+        yaml.safe_dump(
+            {
+                "clusters": [
+                    {
+                        "name": "ex",
+                        "catalogue": str(EXAMPLE / "survey.fits"),
+                        "columns": cols["columns"],
+                        "centre": cols["centre"],
+                        "peaks": {"main": cols["centre"]},
+                    }
+                ]
+            }  # fmt: skip
+        )
+    )
+    frame = load_sky_frame(clusters, catalogue=EXAMPLE / "survey.fits")
+    assert frame.columns.R11 == "R11" and frame.centre.dec.deg == pytest.approx(2.2)
+    with pytest.raises(BayeswlInputError, match="name one cluster with --cluster"):
+        load_sky_frame(clusters, cluster="other")
+
+
+def test_fit_summary_and_plot_field_of_a_survey_catalogue(tmp_path, capsys):
+    model = yaml.safe_load((REPO / "models/nfw_main.yaml").read_text())
+    model["sampler"] = {"nlive": 40, "walks": 10, "queue_size": 10}
+    mpath = tmp_path / "m.yaml"
+    mpath.write_text(yaml.safe_dump(model))
+    out = tmp_path / "r.h5"
+    sky = ["--columns", str(EXAMPLE / "columns.yaml")]
+    assert main(["fit", str(EXAMPLE / "survey.fits"), "--model", str(mpath), "--out", str(out),
+                 "--quiet", *sky]) == 0  # fmt: skip
+    from bayeswl.results import load_result
+
+    res = load_result(out)
+    assert res.sky is not None and res.sky["halos"] == ["main"]
+    # RA/Dec of each estimate = the projection of its (x, y), computed here independently
+    centre = SkyCoord(150.1, 2.2, unit="deg")
+    j = res.sky["estimators"].index("mean")
+    ra, dec = tangent_to_sky([res.estimate("main.x", "mean")], [res.estimate("main.y", "mean")],
+                             centre)  # fmt: skip
+    assert res.sky["ra"][0][j] == pytest.approx(ra[0], abs=1e-12)
+    assert res.sky["dec"][0][j] == pytest.approx(dec[0], abs=1e-12)
+    assert json.loads(res.sky["calibration_json"])["m_mean"] == -0.015
+    cat = read_catalogue(EXAMPLE / "survey.fits", sky=load_sky_frame(EXAMPLE / "columns.yaml"))
+    dt = res.to_arviz(catalogue=cat)
+    assert dt["observed_data"]["e1"].shape == (len(cat),)
+    assert dt.attrs["sky_centre_deg"] == [150.1, 2.2]
+    capsys.readouterr()
+    assert main(["summary", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["sky"]["halos"]["main"]["mean"]["ra"] == pytest.approx(ra[0], abs=1e-12)
+    # within 30″ of the true centre (the fit's 68% error is ~1″)
+    assert abs(s["sky"]["halos"]["main"]["mean"]["dec"] - 2.2) * 3600 < 30
+    png = tmp_path / "field.png"
+    assert main(["plot-field", str(EXAMPLE / "survey.fits"), "--out", str(png), "--result",
+                 str(out), *sky]) == 0  # fmt: skip
+    assert png.stat().st_size > 0 and png.with_suffix(".pdf").stat().st_size > 0
+
+
+def test_sky_options_need_a_column_map(tmp_path, capsys):
+    rc = main(["fit", str(EXAMPLE / "survey.fits"), "--model", str(REPO / "models/nfw_main.yaml"),
+               "--out", str(tmp_path / "r.h5"), "--centre", "150,2"])  # fmt: skip
+    assert rc == 2 and "--centre: only with --columns" in capsys.readouterr().err
