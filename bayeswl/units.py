@@ -26,7 +26,7 @@ def to_value(
         )
     if isinstance(value, int | float):
         out = float(value)
-    elif isinstance(value, str) and _is_plain_number(value):
+    elif isinstance(value, str) and is_plain_number(value):
         out = float(value)  # YAML 1.1 reads "8.0e14" (no exponent sign) as a string
     elif isinstance(value, str):
         try:
@@ -54,7 +54,8 @@ def to_value(
     return out
 
 
-def _is_plain_number(text: str) -> bool:
+def is_plain_number(text: str) -> bool:
+    """Whether ``text`` is a number that ``float`` reads (no unit)."""
     try:
         float(text)
     except ValueError:

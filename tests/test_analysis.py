@@ -244,3 +244,24 @@ def test_combine_configs_weights_and_agreement():
     few = combine_configs(m, e, [3, 30, 30])
     assert few["weighted"] == few["plain"] == pytest.approx(2.0)
     assert few["weighted_err"] == pytest.approx(np.sqrt(0.25 + 0.25 + 1.0) / 3)
+
+
+def test_report_warns_when_configurations_disagree():
+    """A configuration 6σ off the others (chi2 ≈ 27 for 3 dof, p ≈ 6e-6) is named in a warning;
+    configurations that agree within their errors are not."""
+    from bayeswl.analysis.study_numbers import disagreeing_configurations
+    from bayeswl.report.render import _delta_section
+
+    def cell(x, means):
+        per = {f"cfg{i}": {"mean": m, "err": 0.5, "n": 30} for i, m in enumerate(means)}
+        comb = combine_configs(means, [0.5] * len(means), [30] * len(means))
+        return {"x": x, "halo_mass": 8e13, "n": 120, "per_config": per, **comb}
+
+    bad, good = cell(8e14, [0.0, 0.1, -0.1, 3.0]), cell(4e14, [0.0, 0.3, -0.2, 0.4])
+    assert bad["agreement_p"] < 1e-4 and good["agreement_p"] > 0.3
+    delta = {"sub1": {"ml": {"radial": [good, bad], "tangential": [good, good]}}}
+    flagged = disagreeing_configurations(delta, ["sub1"])
+    assert [(f["direction"], f["x"]) for f in flagged] == [("radial", 8e14)]
+    a = {"halos": ["sub1"], "x_axis": "mass", "delta": delta, "disagreeing_configurations": flagged}
+    text = " ".join(str(p) for _, p in _delta_section(a, {}, {}, None))
+    assert "WARNING: the configurations disagree" in text and "cfg3 +3.00 ± 0.50" in text

@@ -163,6 +163,18 @@ def test_fit_summary_and_plot_field_of_a_survey_catalogue(tmp_path, capsys):
     assert main(["plot-field", str(EXAMPLE / "survey.fits"), "--out", str(png), "--result",
                  str(out), *sky]) == 0  # fmt: skip
     assert png.stat().st_size > 0 and png.with_suffix(".pdf").stat().st_size > 0
+    # the one-fit report: masses in 1e14 M_sun, RA/Dec rows, settings, corner plot as PNG + PDF
+    rep_dir = tmp_path / "report"
+    assert main(["report", str(out), "--out", str(rep_dir)]) == 0
+    rep = json.loads((rep_dir / "report.json").read_text())
+    m200 = next(r for r in rep["parameters"] if r["parameter"].startswith("main.m200"))
+    assert m200["parameter"] == "main.m200 [10¹⁴ M☉]"
+    assert m200["mean"] == pytest.approx(res.estimate("main.m200", "mean") / 1e14)
+    row = next(r for r in rep["sky"] if r["estimator"] == "mean")
+    assert row["ra_deg"] == pytest.approx(ra[0], abs=1e-12)
+    assert "form exact" in rep["settings"]["nfw_main: likelihood"]
+    assert (rep_dir / "corner.pdf").read_bytes()[:5] == b"%PDF-"
+    assert "Positions on the sky" in (rep_dir / "report.md").read_text()
 
 
 def test_sky_options_need_a_column_map(tmp_path, capsys):

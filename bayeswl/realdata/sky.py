@@ -24,6 +24,7 @@ from pydantic import BaseModel, ConfigDict
 
 from ..config import pydantic_validate, read_yaml
 from ..errors import BayeswlInputError
+from ..units import is_plain_number
 
 
 class ColumnMap(BaseModel):
@@ -259,7 +260,7 @@ def parse_centre(value, *, source: str = "command line", key: str = "--centre") 
             return SkyCoord(float(value["ra"]) * u.deg, float(value["dec"]) * u.deg)
         if isinstance(value, str):
             parts = value.replace(",", " ").split()
-            if len(parts) == 2 and all(_is_number(p) for p in parts):
+            if len(parts) == 2 and all(is_plain_number(p) for p in parts):
                 return SkyCoord(float(parts[0]) * u.deg, float(parts[1]) * u.deg)
             return SkyCoord(value)
     except (TypeError, ValueError):
@@ -270,14 +271,6 @@ def parse_centre(value, *, source: str = "command line", key: str = "--centre") 
         key=key,
         value=value,
     )
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 _FRAME_KEYS = ("columns", "centre", "field_size")

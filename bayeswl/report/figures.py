@@ -283,7 +283,7 @@ def forecast_figure(forecast: dict, xvar: str, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 4.2))
     n = np.asarray(forecast["N"])
     for i, p in enumerate(forecast["per_x"]):
-        lab = f"{p['x'] / 1e14:.3g}e14 M☉" if xvar == "mass" else str(p["x"])
+        lab = f"{p['x'] / 1e14:.3g}×10¹⁴ M☉" if xvar == "mass" else str(p["x"])
         ax.plot(
             n,
             p["error_in_mean_N"],

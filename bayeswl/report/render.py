@@ -39,7 +39,12 @@ def _pm(v, e, nd=2):
 
 
 def _xlabel(a, x):
-    return f"{x / 1e14:.3g}e14" if a["x_axis"] == "mass" else str(x)
+    """A grid value as the tables show it: masses in 10¹⁴ M☉ (the column says so)."""
+    return f"{x / 1e14:.3g}" if a["x_axis"] == "mass" else str(x)
+
+
+def _xhead(a) -> str:
+    return "main M200 [10¹⁴ M☉]" if a["x_axis"] == "mass" else a["x_axis"]
 
 
 def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
@@ -198,8 +203,8 @@ def _delta_section(a, report, figs, summ) -> list[tuple]:
         parts = []
         for d in dis:
             cfgs = ", ".join(f"{c} {_pm(v['mean'], v['err'])}″" for c, v in d["per_config"].items())
-            parts.append(f"{d['halo']} {d['direction']} at {_xlabel(a, d['x'])} (p = {d['p']:.1e}:"
-                         f" {cfgs})")  # fmt: skip
+            where = f"{_xhead(a)} = {_xlabel(a, d['x'])}"
+            parts.append(f"{d['halo']} {d['direction']} at {where} (p = {d['p']:.1e}: {cfgs})")
         b.append(
             (
                 "p",
@@ -220,7 +225,7 @@ def _delta_section(a, report, figs, summ) -> list[tuple]:
                 "table",
                 (
                     f"{h}: per configuration [arcsec]",
-                    [a["x_axis"], "configuration", "n", "radial", "tangential"],
+                    [_xhead(a), "configuration", "n", "radial", "tangential"],
                     rows,
                 ),
             )
@@ -236,7 +241,7 @@ def _delta_section(a, report, figs, summ) -> list[tuple]:
                 "table",
                 (
                     f"{h}: combined over configurations [arcsec]",
-                    [a["x_axis"], "n", "radial (plain)", "radial (combined)",
+                    [_xhead(a), "n", "radial (plain)", "radial (combined)",
                      "tangential (combined)", "weighting", "agree p (rad / tan)"],
                     rows,
                 ),
@@ -424,7 +429,7 @@ def _comparison_section(a, report, figs, summ) -> list[tuple]:
                         (
                             f"sub-halo detection rate (ln B > "
                             f"{c['detection_threshold_ln_B']}) against {a['x_axis']}",
-                            [a["x_axis"], "n", "mean ln B", "detection rate"],
+                            [_xhead(a), "n", "mean ln B", "detection rate"],
                             rows,
                         ),
                     )
@@ -463,7 +468,7 @@ def _forecast_section(a, report, figs, summ) -> list[tuple]:
                 (
                     f"N for a 3σ detection: σ = scatter of the {f['halo']} ML radial "
                     "offset, 0.7″ cosmic-shear scatter added in quadrature",
-                    [a["x_axis"], "σ single [″]", "N (2″, z=0.6)", "N (3.5″, z=0.3)"],
+                    [_xhead(a), "σ single [″]", "N (2″, z=0.6)", "N (3.5″, z=0.3)"],
                     rows,
                 ),
             )
