@@ -8,7 +8,8 @@
 * fit: the baseline 2-halo NFW fit at the shipped settings, median CPU time over 5 seeds,
   ncall, the share of time spent in the likelihood, and the ratios to the same fit with
   dynesty's point-by-point random walk and with the numpy likelihood.
-* batch: fits per hour of a shrunk study with 1 and 2 workers.
+* batch: fits per hour of a shrunk study with 1 and 2 workers (their ratio), then a sample of
+  every study of the paper run on 2 workers and scaled to its grid: hours for the whole grid.
 
 Timings are medians of repeats; no number here is asserted by a test.
 """
