@@ -14,10 +14,16 @@ from pathlib import Path
 import numpy as np
 
 from ..catalogue import plain
-from ..estimators import CREDIBLE_LEVELS
 from ..results import FitResult, load_result
 from . import figures
-from .render import CORNER_CAPTION, html_page, markdown_page, settings_rows
+from .render import (
+    CORNER_CAPTION,
+    arviz_summaries,
+    arviz_table_blocks,
+    html_page,
+    markdown_page,
+    settings_rows,
+)
 
 
 def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
@@ -25,7 +31,7 @@ def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
     res = load_result(result_path)
     out.mkdir(parents=True, exist_ok=True)
     figures.corner_figure(res, out / "corner.png")
-    summaries = _arviz_summaries(res)
+    summaries = arviz_summaries(res)
     report = {
         "result": str(result_path),
         "model": res.attrs.get("model_name"),
@@ -43,13 +49,6 @@ def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
     (out / "report.md").write_text(markdown_page(blocks))
     (out / "report.html").write_text(html_page(blocks))
     return {"md": out / "report.md", "html": out / "report.html", "json": out / "report.json"}
-
-
-def _arviz_summaries(res: FitResult):
-    import arviz as az
-
-    dt = res.to_arviz(seed=0)
-    return [(p, az.summary(dt, kind="stats", ci_prob=p, ci_kind="eti")) for p in CREDIBLE_LEVELS]
 
 
 def _parameter_table(res: FitResult) -> list[dict]:
@@ -152,17 +151,5 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
         )
     b.append(("h2", "Posterior"))
     b.append(("img", ("corner.png", CORNER_CAPTION)))
-    for p, s in summaries:
-        cols = list(s.columns)
-        b.append(
-            (
-                "table",
-                (
-                    f"arviz summary, central {int(p * 100)}% intervals (equal-weight resample "
-                    "of the size of the effective sample; physical units)",
-                    ["parameter", *cols],
-                    [[idx, *(f"{v:.4g}" for v in s.loc[idx])] for idx in s.index],
-                ),
-            )
-        )
+    b += arviz_table_blocks(summaries)
     return b

@@ -15,7 +15,7 @@ from ..analysis.study_numbers import DETECTION_LN_B, DIRECTIONS, analyse, collec
 from ..batch.store import RunStore
 from ..catalogue import plain
 from ..errors import BayeswlInputError
-from ..estimators import ESTIMATORS
+from ..estimators import CREDIBLE_LEVELS, ESTIMATORS
 from ..results import load_result
 from . import figures
 
@@ -78,9 +78,8 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         )
     if a["forecast"].get("per_x"):
         figs["forecast"] = figures.forecast_figure(a["forecast"], a["x_axis"], out / "forecast.png")
-    import arviz as az
 
-    summ = az.summary(first_res.to_arviz(seed=0), kind="stats", ci_prob=0.68, ci_kind="eti")
+    summ = arviz_summaries(first_res)
     per_model = [load_result(store.result_path(next(r for r in rows if r["model"] == m)["key"]))
                  for m in a["models"]]  # fmt: skip
     man = yaml.safe_load((run_dir / "run.yaml").read_text()) or {}
@@ -100,7 +99,11 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         "run_dir": str(run_dir),
         "status": {k: v for k, v in status.items() if k != "failed_keys"},
         "analysis": a,
-        "first_fit": {"key": first["key"], "arviz_summary": json.loads(summ.to_json())},
+        "first_fit": {
+            "key": first["key"],
+            "arviz_summary": json.loads(summ[0][1].to_json()),
+            "arviz_summary_95": json.loads(summ[1][1].to_json()),
+        },
         "settings": settings_rows(per_model, study),
         "figures": {k: v.name for k, v in figs.items()},
         "dataset": "study.nc",
@@ -111,6 +114,30 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     (out / "report.md").write_text(markdown_page(blocks))
     (out / "report.html").write_text(html_page(blocks))
     return {"md": out / "report.md", "html": out / "report.html", "json": out / "report.json"}
+
+
+def arviz_summaries(res) -> list[tuple[float, object]]:
+    """arviz's summary of a fit at each credible level of bayeswl (central intervals)."""
+    import arviz as az
+
+    dt = res.to_arviz(seed=0)
+    return [(p, az.summary(dt, kind="stats", ci_prob=p, ci_kind="eti")) for p in CREDIBLE_LEVELS]
+
+
+def arviz_table_blocks(summaries) -> list[tuple]:
+    """One report table per arviz summary of :func:`arviz_summaries`."""
+    return [
+        (
+            "table",
+            (
+                f"arviz summary, central {round(p * 100)}% intervals (equal-weight resample "
+                "of the size of the effective sample; physical units)",
+                ["parameter", *s.columns],
+                [[idx, *(f"{v:.4g}" for v in s.loc[idx])] for idx in s.index],
+            ),
+        )  # fmt: skip
+        for p, s in summaries
+    ]
 
 
 def settings_rows(results: list, extra: list[tuple[str, str]] = ()) -> list[tuple[str, str]]:
@@ -492,18 +519,7 @@ def _one_fit_section(a, report, figs, summ) -> list[tuple]:
         )
     )
     b.append(("img", ("corner.png", CORNER_CAPTION)))
-    cols = list(summ.columns)
-    b.append(
-        (
-            "table",
-            (
-                "arviz summary (equal-weight resample)",
-                ["parameter", *cols],
-                [[idx, *(f"{v:.4g}" for v in summ.loc[idx])] for idx in summ.index],
-            ),
-        )
-    )
-    return b
+    return b + arviz_table_blocks(summ)
 
 
 def _sbc_section(a, report, figs, summ) -> list[tuple]:
