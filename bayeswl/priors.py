@@ -188,9 +188,7 @@ def prior_text(prior: Prior) -> str | float:
     number, every other prior its call, e.g. ``"uniform(5e+13, 4.9e+15)"``."""
     if isinstance(prior, Fixed):
         return float(prior.value)
-    kind = {Gaussian: "gaussian", Uniform: "uniform", LogUniform: "log_uniform", Circle: "circle"}[
-        type(prior)
-    ]
+    kind = next(name for name, (cls, _) in _KINDS.items() if cls is type(prior))
     args = (prior.x0, prior.y0, prior.radius) if isinstance(prior, Circle) else prior.args
     return f"{kind}({', '.join(repr(float(a)) for a in args)})"
 

@@ -75,6 +75,11 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
 )
 
 
+def position_halos(param_names: list[str]) -> list[str]:
+    """Halos whose position is a free parameter (both ``halo.x`` and ``halo.y``), in order."""
+    return [n[:-2] for n in param_names if n.endswith(".x") and f"{n[:-2]}.y" in param_names]
+
+
 @dataclass
 class FitResult:
     """A result file in memory."""

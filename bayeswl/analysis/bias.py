@@ -58,17 +58,17 @@ def combine_configs(means, errors, counts=None) -> dict:
         "agreement_p": None,
     }
     ok = np.isfinite(e) & (e > 0)
-    if ok.sum() > 1:
+    if ok.any():
         w = 1.0 / e[ok] ** 2
         mw = float(np.sum(w * m[ok]) / w.sum())
+    if ok.sum() > 1:
         chi2 = float(np.sum(w * (m[ok] - mw) ** 2))
         dof = int(ok.sum() - 1)
         out.update(
             agreement_chi2=chi2, agreement_dof=dof, agreement_p=float(stats.chi2.sf(chi2, dof))
         )
     if ok.any() and ok.all() and np.all(n >= MIN_REALISATIONS_FOR_WEIGHTS):
-        w = 1.0 / e[ok] ** 2
-        out["weighted"] = float(np.sum(w * m[ok]) / w.sum())
+        out["weighted"] = mw
         out["weighted_err"] = float(1.0 / math.sqrt(w.sum()))
         out["weighting"] = "inverse variance"
     else:

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the two components of an offset, in the order every table and array uses
+DIRECTIONS = ("radial", "tangential")
+
 
 def main_halo_name(truth: dict) -> str:
     return "main" if "main" in truth else next(iter(truth))

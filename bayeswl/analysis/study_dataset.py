@@ -25,8 +25,7 @@ import xarray as xr
 
 from .. import __version__
 from ..estimators import ESTIMATORS
-
-DIRECTIONS = ("radial", "tangential")
+from .offsets import DIRECTIONS
 
 
 def study_dataset(rows: list[dict], *, run_yaml: str = "") -> xr.Dataset:

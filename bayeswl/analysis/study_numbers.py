@@ -20,10 +20,9 @@ from .bias import combine_configs, fit_bias_models, mean_and_error
 from .calibration import coverage, pit, sbc_summary
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
-from .offsets import posterior_offsets
+from .offsets import DIRECTIONS, posterior_offsets
 from .study_dataset import study_dataset
 
-DIRECTIONS = ("radial", "tangential")
 #: ln B above which a sub-halo counts as detected ("moderate" on the Jeffreys scale).
 DETECTION_LN_B = 2.5
 
@@ -128,7 +127,9 @@ def delta_table(ds, model, halo, estimator, direction, xvar) -> list[dict]:
     return out
 
 
-def analyse(rows: list[dict], store_root: Path) -> dict:
+def analyse(rows: list[dict], store_root: Path, *, dataset=None) -> dict:
+    """Every statistic of the report from the task rows; ``dataset``: the rows' study dataset
+    (:func:`study_dataset`) if the caller has built it already."""
     if not rows:
         return {"n_tasks": 0}
     prim = primary_model(rows, store_root)
@@ -147,7 +148,7 @@ def analyse(rows: list[dict], store_root: Path) -> dict:
         "cpu_s_median": float(np.median([r["runtime_s"] for r in rows])),
         "realisations_per_cell": _cell_counts(prow, xvar),
     }
-    ds = study_dataset(rows)
+    ds = study_dataset(rows) if dataset is None else dataset
     out["delta"] = {
         h: {e: {d: delta_table(ds, prim, h, e, d, xvar) for d in DIRECTIONS} for e in ESTIMATORS}
         for h in halos

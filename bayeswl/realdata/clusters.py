@@ -13,7 +13,6 @@ import copy
 from dataclasses import dataclass
 from pathlib import Path
 
-import astropy.units as u
 import yaml
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
@@ -21,7 +20,13 @@ from astropy.table import Table
 from ..batch.runspec import deep_merge
 from ..config import model_from_dict, read_yaml
 from ..errors import BayeswlInputError
-from .sky import ColumnMap, parse_column_map, read_sky_catalogue, sky_to_tangent
+from .sky import (
+    ColumnMap,
+    parse_centre,
+    parse_column_map,
+    read_sky_catalogue,
+    sky_to_tangent,
+)
 
 DEFAULT_PRIORS = {
     "profile": "nfw",
@@ -117,14 +122,10 @@ class Cluster:
 
 
 def _sky(value, *, source: str, key: str) -> SkyCoord:
+    """A position of a cluster file: strictly ``{ra: deg, dec: deg}`` (:func:`parse_centre`)."""
     if not isinstance(value, dict) or not {"ra", "dec"} <= set(value):
         raise BayeswlInputError("expected {ra: deg, dec: deg}", source=source, key=key, value=value)
-    try:
-        return SkyCoord(float(value["ra"]) * u.deg, float(value["dec"]) * u.deg)
-    except (TypeError, ValueError):
-        raise BayeswlInputError(
-            "ra and dec must be numbers in degrees", source=source, key=key, value=value
-        ) from None
+    return parse_centre(value, source=source, key=key)
 
 
 def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:

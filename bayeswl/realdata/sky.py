@@ -24,7 +24,7 @@ from pydantic import BaseModel, ConfigDict
 
 from ..config import pydantic_validate, read_yaml
 from ..errors import BayeswlInputError
-from ..units import is_plain_number
+from ..units import is_plain_number, to_value
 
 
 class ColumnMap(BaseModel):
@@ -246,7 +246,6 @@ class SkyFrame:
     columns: ColumnMap
     centre: SkyCoord
     field_size: float | None = None
-    source: str = ""
 
     def read(self, path: str | Path) -> Table:
         return read_sky_catalogue(path, self.columns, self.centre, field_size=self.field_size)
@@ -289,8 +288,6 @@ def load_sky_frame(
     ``field_size``. A cluster file (``clusters: [...]``) gives the cluster named ``cluster``, or
     the one whose catalogue is ``catalogue``. ``centre`` (command line) overrides the file's.
     """
-    from ..units import to_value
-
     src = str(path)
     data = read_yaml(path)
     if "clusters" in data:
@@ -312,7 +309,7 @@ def load_sky_frame(
                 value=cluster,
             )
         c = chosen[0]
-        return SkyFrame(c.columns, parse_centre(centre) if centre else c.centre, c.field_size, src)
+        return SkyFrame(c.columns, parse_centre(centre) if centre else c.centre, c.field_size)
     for k in data:
         if k not in _FRAME_KEYS:
             raise BayeswlInputError(
@@ -335,7 +332,7 @@ def load_sky_frame(
     size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
     if size is not None and size <= 0:
         raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
-    return SkyFrame(columns, where, size, src)
+    return SkyFrame(columns, where, size)
 
 
 def estimated_sky_positions(
@@ -344,8 +341,9 @@ def estimated_sky_positions(
     """RA/Dec [deg] of every halo with a free position, for each point estimator:
     ``{"halos": [H], "estimators": [E], "ra": (H, E), "dec": (H, E)}``."""
     from ..estimators import ESTIMATORS
+    from ..results import position_halos
 
-    halos = [n[:-2] for n in param_names if n.endswith(".x") and f"{n[:-2]}.y" in param_names]
+    halos = position_halos(param_names)
     ests = [k for k in ESTIMATORS if k in estimates]
     ra = np.full((len(halos), len(ests)), np.nan)
     dec = np.full_like(ra, np.nan)

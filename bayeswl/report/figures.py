@@ -92,10 +92,10 @@ def _mark_fit(ax, result) -> None:
     """Posterior-mean halo positions of a fit with their central 68% intervals."""
     if result is None:
         return
+    from ..results import position_halos
+
     names = result.param_names
-    for i, h in enumerate(n[:-2] for n in names if n.endswith(".x")):
-        if f"{h}.y" not in names:
-            continue
+    for i, h in enumerate(position_halos(names)):
         jx, jy = names.index(f"{h}.x"), names.index(f"{h}.y")
         mx, my = result.estimates["mean"][jx], result.estimates["mean"][jy]
         (x0, x1), (y0, y1) = result.estimates["ci68"][jx], result.estimates["ci68"][jy]

@@ -11,6 +11,7 @@ import yaml
 
 from .. import __version__
 from ..analysis.bias import MIN_REALISATIONS_FOR_WEIGHTS
+from ..analysis.study_dataset import study_dataset, write_study
 from ..analysis.study_numbers import DETECTION_LN_B, DIRECTIONS, analyse, collect
 from ..batch.store import RunStore
 from ..catalogue import plain
@@ -54,7 +55,10 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     rows = collect(store)
     if not rows:
         raise BayeswlInputError("no finished task to report on yet", source=str(run_dir))
-    a = analyse(rows, run_dir)
+    man = yaml.safe_load((run_dir / "run.yaml").read_text()) or {}
+    run_cfg_text = man.get("run_yaml", "") or ""
+    dataset = study_dataset(rows, run_yaml=run_cfg_text)
+    a = analyse(rows, run_dir, dataset=dataset)
     status = store.status()
     out.mkdir(parents=True, exist_ok=True)
     figs = {}
@@ -82,8 +86,6 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     summ = arviz_summaries(first_res)
     per_model = [load_result(store.result_path(next(r for r in rows if r["model"] == m)["key"]))
                  for m in a["models"]]  # fmt: skip
-    man = yaml.safe_load((run_dir / "run.yaml").read_text()) or {}
-    run_cfg_text = man.get("run_yaml", "") or ""
     run_cfg = yaml.safe_load(run_cfg_text or "{}") or {}
     n_real = sorted({n for n in a["realisations_per_cell"].values()})
     study = [
@@ -91,9 +93,7 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
         ("realisations", f"{', '.join(map(str, n_real))} per configuration and mass "
          f"({len(a['configs'])} configurations × {len(a['x_values'])} {a['x_axis']} values)"),
     ]  # fmt: skip
-    from ..analysis.study_dataset import study_dataset, write_study
-
-    write_study(study_dataset(rows, run_yaml=run_cfg_text), out / "study.nc")
+    write_study(dataset, out / "study.nc")
     report = {
         "bayeswl_version": __version__,
         "run_dir": str(run_dir),
