@@ -27,12 +27,22 @@ HAVE_NUMBA = numba is not None
 FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 
-def njit(fn=None, *, fast: bool = False):
-    """``numba.njit(cache=True)`` (with :data:`FASTMATH` if ``fast``), or ``fn`` itself."""
+def njit(fn=None, *, fast: bool = False, inline: bool = False):
+    """``numba.njit(cache=True)`` (with :data:`FASTMATH` if ``fast``), or ``fn`` itself.
+
+    ``inline``: numba inlines the function into its callers at its own IR level (a plain call
+    is an opaque function call to LLVM, which stops the caller's loop from being vectorised);
+    the inlined code takes the caller's fastmath flags.
+    """
 
     def wrap(f):
         if not HAVE_NUMBA:
             return f
-        return numba.njit(cache=True, fastmath=FASTMATH if fast else False)(f)
+        return numba.njit(
+            cache=True,
+            fastmath=FASTMATH if fast else False,
+            error_model="numpy",
+            inline="always" if inline else "never",
+        )(f)
 
     return wrap(fn) if fn is not None else wrap

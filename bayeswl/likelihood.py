@@ -49,15 +49,18 @@ USE_COMPILED = HAVE_NUMBA
 #: Parameter points evaluated at once (memory ∝ chunk × N galaxies × 3 arrays).
 CHUNK = 32
 
-_delens_c = njit(transform_components)
-_det_c = njit(lensing_determinant)
-_b2_c = njit(jacobian_b2)
-_numerator_c = njit(jacobian_numerator)
-#: the compiled loop multiplies the Jacobian's numerators and denominators over galaxies and
-#: takes logarithms only when a running product leaves [1/BIG, BIG]: two logs per many
-#: galaxies instead of one per galaxy; a product can underflow only within ~1e-50 of a
-#: critical curve, where ln L is −∞ to any sampler
-BIG = 1e100
+_delens_c = njit(transform_components, inline=True)
+_det_c = njit(lensing_determinant, inline=True)
+_b2_c = njit(jacobian_b2, inline=True)
+_numerator_c = njit(jacobian_numerator, inline=True)
+
+#: galaxies whose Jacobian factors are multiplied before one logarithm is taken: short enough
+#: that the product of BLOCK ordinary factors stays far inside the float range, long enough that
+#: the logarithm is paid once per block; the block loop has no branch, so LLVM vectorises it
+BLOCK = 16
+#: a block's product outside (1/BIG, BIG) (under- or overflow, a zero on the critical curve, a
+#: NaN) is recomputed galaxy by galaxy in logarithms, so the fast path never changes ln L
+BIG = 1e290
 
 
 def log_normalisation(sigma: np.ndarray, e: np.ndarray, form: str) -> float:
@@ -150,6 +153,32 @@ class ShearLikelihood:
         return float(self.batch(np.asarray(theta)[None, :])[0])
 
 
+@njit(inline=True)
+def _jacobian_parts(e1, e2, root, g1, g2, om, den):
+    """The de-lensing Jacobian's numerator and denominator for one galaxy (lensing.py's forms):
+    ln|det ∂χ_s/∂χ| = ln(numerator) − ln(denominator) + a data constant."""
+    det = _det_c(g1, g2, om)
+    bb = _b2_c(e1, e2, root, g1, g2, om, det > 0.0)
+    return _numerator_c(root, det, den), den * bb * bb
+
+
+@njit
+def _block_log_jacobian(e1, e2, root, beta, kappa, g1, g2, start, stop):
+    """Σ ln|det ∂χ_s/∂χ| over galaxies start..stop−1 of one point, one logarithm each."""
+    tot = 0.0
+    for i in range(start, stop):
+        b = beta[i]
+        om = 1.0 - b * kappa[i]
+        gg1 = b * g1[i]
+        gg2 = b * g2[i]
+        den = _delens_c(e1[i], e2[i], gg1, gg2, om, -1.0)[2]
+        num, den4 = _jacobian_parts(e1[i], e2[i], root[i], gg1, gg2, om, den)
+        if not num > 0.0:
+            return -math.inf
+        tot += math.log(num) - math.log(den4)
+    return tot
+
+
 def _make_shape_kernel(exact: bool):
     """The compiled reduction over galaxies of :meth:`ShearLikelihood.shape_terms`.
 
@@ -157,33 +186,36 @@ def _make_shape_kernel(exact: bool):
     inner loop stops inlining and costs a factor 2.5). The closure holds only that bool: a
     captured numba function would enter numba's cache key with a per-process id, so the cache
     would never hit and every process would recompile; the formulas are module globals.
+    Galaxies are taken in blocks of :data:`BLOCK`: within a block the χ² terms are summed and
+    the Jacobian ratios multiplied without a branch (vectorised), then one logarithm per block.
     """
 
     def shape_loglike(kappa, g1, g2, e1, e2, root, beta, inv_s2, log_norm, out):
+        n = e1.size
         for k in range(kappa.shape[0]):
-            tot = 0.0
-            num = 1.0
-            den4 = 1.0
-            for i in range(e1.size):
-                b = beta[i]
-                om = 1.0 - b * kappa[k, i]
-                gg1 = b * g1[k, i]
-                gg2 = b * g2[k, i]
-                n1, n2, den = _delens_c(e1[i], e2[i], gg1, gg2, om, -1.0)
-                c = (n1 * n1 + n2 * n2) / (den * den)
-                tot -= 0.5 * inv_s2[i] * c
+            chi2 = 0.0
+            logj = 0.0
+            for start in range(0, n, BLOCK):
+                stop = min(start + BLOCK, n)
+                prod = 1.0
+                for i in range(start, stop):
+                    b = beta[i]
+                    om = 1.0 - b * kappa[k, i]
+                    gg1 = b * g1[k, i]
+                    gg2 = b * g2[k, i]
+                    n1, n2, den = _delens_c(e1[i], e2[i], gg1, gg2, om, -1.0)
+                    chi2 += inv_s2[i] * ((n1 * n1 + n2 * n2) / (den * den))
+                    if exact:
+                        num, den4 = _jacobian_parts(e1[i], e2[i], root[i], gg1, gg2, om, den)
+                        prod *= num / den4
                 if exact:
-                    det = _det_c(gg1, gg2, om)
-                    bb = _b2_c(e1[i], e2[i], root[i], gg1, gg2, om, det > 0.0)
-                    num *= _numerator_c(root[i], det, den)
-                    den4 *= den * bb * bb
-                    if not (1.0 / BIG < num < BIG and 1.0 / BIG < den4 < BIG):
-                        tot += math.log(num) - math.log(den4) if num > 0.0 else -math.inf
-                        num = 1.0
-                        den4 = 1.0
-            if exact:
-                tot += math.log(num) - math.log(den4)
-            val = tot + log_norm
+                    if 1.0 / BIG < prod < BIG:
+                        logj += math.log(prod)
+                    else:
+                        logj += _block_log_jacobian(
+                            e1, e2, root, beta, kappa[k], g1[k], g2[k], start, stop
+                        )
+            val = log_norm - 0.5 * chi2 + logj
             out[k] = val if math.isfinite(val) else -math.inf
 
     return shape_loglike

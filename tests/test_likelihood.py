@@ -211,6 +211,31 @@ def test_exact_form_at_and_near_the_critical_curve():
         assert out[0] == -np.inf
 
 
+@pytest.mark.skipif(not lk.USE_COMPILED, reason="compiled path only")
+def test_exact_reduction_blocks_that_underflow_fall_back_to_logarithms():
+    """Galaxies at |g| = 1 − 1e-15, just outside the critical curve, each have a Jacobian
+    factor ~1e-44, so a block of them underflows the running product; the kernel must then
+    take logarithms galaxy by galaxy and agree with the numpy per-galaxy sum of ln L."""
+    rng = np.random.default_rng(3)
+    n = 3 * lk.BLOCK + 5
+    e = 0.3 * rng.uniform(-1, 1, n) + 0.3j * rng.uniform(-1, 1, n)
+    e1, e2 = e.real.copy(), e.imag.copy()
+    root = np.sqrt(1 - np.abs(e) ** 2)
+    g1 = np.full((2, n), 1.0 - 1e-15)
+    g1[1] = rng.uniform(-0.1, 0.1, n)  # an ordinary point beside it: the fast path
+    g2 = np.zeros((2, n))
+    kappa = np.zeros((2, n))
+    inv_s2 = np.full(n, 1 / 0.3**2)
+    out = np.empty(2)
+    lk.shape_loglike_exact(kappa, g1, g2, e1, e2, root, np.ones(n), inv_s2, 0.0, out)
+    n1, n2, den = transform_components(e1, e2, g1, g2, 1.0, -1.0)
+    expected = -0.5 * np.sum(inv_s2 * (n1**2 + n2**2) / den**2, axis=1) + np.sum(
+        delens_log_jacobian(e1, e2, root, g1, g2, 1.0, den), axis=1
+    )
+    assert np.all(np.isfinite(expected)) and expected[0] < expected[1] - 1000
+    np.testing.assert_allclose(out, expected, rtol=1e-12)
+
+
 def test_exact_form_refuses_shapes_outside_the_unit_disk():
     space = _sis_model("exact")
     tab = Table({"x": [10.0, 20.0], "y": [0.0, 5.0], "e1": [0.2, 0.9], "e2": [0.1, 0.5]})

@@ -3,9 +3,10 @@
 * :func:`f_h_scalar`: f and h for one X > 0, the closed forms of :mod:`bayeswl.profiles.nfw`
   with the same series (the coefficients live here, once, and the numpy functions use them).
 * Interpolation tables of f and hb = 4h/X² in q = X², one cubic per cell, 64 cells per octave
-  of q, built from the numpy reference functions; :func:`f_hb` reads the cell off the IEEE-754
-  exponent and mantissa bits of q (no logarithm per galaxy) and falls back to the exact forms
-  outside 2^-40 < q < 2^24. Relative error < 1e-9 (tested), far below the 1e-6 of |g| allowed.
+  of q, built from the numpy reference functions; :func:`f_hb_many` reads the cell off the
+  IEEE-754 exponent and mantissa bits of q (no logarithm per galaxy) and falls back to the
+  exact forms outside 2^-40 < q < 2^24. Relative error < 1e-9 (tested), far below the 1e-6
+  of |g| allowed.
 
 Used by the NFW and pseudo-elliptical NFW kernels; nothing here knows a halo or a likelihood.
 """
@@ -114,29 +115,40 @@ def tables() -> np.ndarray:
     return build_tables()
 
 
-@njit
-def f_hb(q, tables, buf, ibuf):
-    """f and hb = 4h/X² at q = X² from the tables (exact forms outside their range).
+@njit(fast=True)
+def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
+    """f[i] and hb[i] = 4h/X² at q[i] = X² from the tables (exact forms outside their range).
 
-    ``ibuf`` is an int64 view of the 1-element float64 ``buf``: exponent → octave, top mantissa
-    bits → cell, the rest → position t in the cell. This is frexp without the call (3 ns
-    instead of 8 per lookup).
+    ``qbits`` is an int64 view of ``q``: exponent → octave, top mantissa bits → cell, the rest
+    → position t in the cell. This is frexp without the call (3 ns instead of 8 per lookup).
+    The table loop has no branch (the octave is clamped, so LLVM vectorises it, gathers
+    included); values outside the tables' range are then recomputed from the exact forms in
+    a second, scalar pass.
     """
-    buf[0] = q
-    b = ibuf[0]
-    o = ((b >> 52) & 0x7FF) - 1022 - E_MIN
-    if o < 0 or o >= N_OCT:
-        f, h = f_h_scalar(math.sqrt(q))
-        return f, 4.0 * h / q
-    j = (b >> _FRAC_BITS) & (CELLS - 1)
-    t = (b & ((1 << _FRAC_BITS) - 1)) * (1.0 / (1 << _FRAC_BITS))
-    a = tables[0, o, j]
-    c = tables[1, o, j]
-    return (a[0] + t * (a[1] + t * (a[2] + t * a[3])), c[0] + t * (c[1] + t * (c[2] + t * c[3])))
+    for i in range(q.size):
+        b = qbits[i]
+        o = min(max(((b >> 52) & 0x7FF) - 1022 - E_MIN, 0), N_OCT - 1)
+        j = (b >> _FRAC_BITS) & (CELLS - 1)
+        t = (b & ((1 << _FRAC_BITS) - 1)) * (1.0 / (1 << _FRAC_BITS))
+        f[i] = tables[0, o, j, 0] + t * (
+            tables[0, o, j, 1] + t * (tables[0, o, j, 2] + t * tables[0, o, j, 3])
+        )
+        hb[i] = tables[1, o, j, 0] + t * (
+            tables[1, o, j, 1] + t * (tables[1, o, j, 2] + t * tables[1, o, j, 3])
+        )
+    for i in range(q.size):
+        o = ((qbits[i] >> 52) & 0x7FF) - 1022 - E_MIN
+        if o < 0 or o >= N_OCT:
+            fi, h = f_h_scalar(math.sqrt(q[i]))
+            f[i] = fi
+            hb[i] = 4.0 * h / q[i]
 
 
 @njit
 def f_hb_table(q, tables):
-    """:func:`f_hb` for one value (tests, tools)."""
-    buf = np.empty(1)
-    return f_hb(q, tables, buf, buf.view(np.int64))
+    """f and hb at one q from :func:`f_hb_many` (tests, tools)."""
+    qa = np.array([q])
+    f = np.empty(1)
+    hb = np.empty(1)
+    f_hb_many(qa, qa.view(np.int64), tables, f, hb)
+    return f[0], hb[0]

@@ -121,23 +121,34 @@ def halo_row_scales(pp, k, consts):
 
 @njit(fast=True)
 def nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
-    """Adds κ, γ (β = 1) of spherical NFW halos; ``pp`` rows: x, y, m200, c200."""
+    """Adds κ, γ (β = 1) of spherical NFW halos; ``pp`` rows: x, y, m200, c200.
+
+    Per row three loops over galaxies, the first and last vectorised: X² of every galaxy, the
+    table lookup of f and 4h/X² (:func:`~bayeswl.profiles._nfw_radial.f_hb_many`), the sums.
+    """
     rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
-    buf = np.empty(1)
-    ibuf = buf.view(np.int64)
+    n = x.size
+    q = np.empty(n)
+    qbits = q.view(np.int64)
+    f = np.empty(n)
+    hb = np.empty(n)
     for k in range(pp.shape[0]):
         x0, y0, ks, inv_ts2 = halo_row_scales(pp, k, consts)
         if ks == 0.0:
             continue
-        for i in range(x.size):
+        for i in range(n):
+            dx = x[i] - x0
+            dy = y[i] - y0
+            q[i] = max(dx * dx + dy * dy, rmin2) * inv_ts2
+        radial.f_hb_many(q, qbits, tables, f, hb)
+        for i in range(n):
             dx = x[i] - x0
             dy = y[i] - y0
             r2 = max(dx * dx + dy * dy, rmin2)
-            f, hb = radial.f_hb(r2 * inv_ts2, tables, buf, ibuf)
-            gt = ks * (hb - 2.0 * f)
-            kappa[k, i] += 2.0 * ks * f
-            g1[k, i] -= gt * (dx * dx - dy * dy) / r2
-            g2[k, i] -= gt * 2.0 * dx * dy / r2
+            gt = ks * (hb[i] - 2.0 * f[i]) / r2
+            kappa[k, i] += 2.0 * ks * f[i]
+            g1[k, i] -= gt * (dx * dx - dy * dy)
+            g2[k, i] -= gt * 2.0 * dx * dy
 
 
 @register

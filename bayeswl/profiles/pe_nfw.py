@@ -28,9 +28,15 @@ R2_MIN = 1e-8
 
 @njit(fast=True)
 def pe_nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover - compiled
-    """Adds κ, γ (β = 1); ``pp`` rows: x, y, m200, c200, ellipticity, angle [deg]."""
-    buf = np.empty(1)
-    ibuf = buf.view(np.int64)
+    """Adds κ, γ (β = 1); ``pp`` rows: x, y, m200, c200, ellipticity, angle [deg].
+
+    Three loops over galaxies per row, as :func:`~bayeswl.profiles.nfw.nfw_kernel`.
+    """
+    n = x.size
+    q = np.empty(n)
+    qbits = q.view(np.int64)
+    f = np.empty(n)
+    hb = np.empty(n)
     for k in range(pp.shape[0]):
         x0, y0, ks, inv_ts2 = halo_row_scales(pp, k, consts)
         if ks == 0.0:
@@ -38,15 +44,21 @@ def pe_nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover 
         a, b = 1.0 - pp[k, 4], 1.0 + pp[k, 4]
         t = pp[k, 5] * (np.pi / 180.0)
         ca, sa, c2, s2 = np.cos(t), np.sin(t), np.cos(2.0 * t), np.sin(2.0 * t)
-        for i in range(x.size):
+        for i in range(n):
+            dx = x[i] - x0
+            dy = y[i] - y0
+            xp = dx * ca + dy * sa
+            yp = -dx * sa + dy * ca
+            q[i] = max(a * xp * xp + b * yp * yp, R2_MIN) * inv_ts2
+        radial.f_hb_many(q, qbits, tables, f, hb)
+        for i in range(n):
             dx = x[i] - x0
             dy = y[i] - y0
             xp = dx * ca + dy * sa
             yp = -dx * sa + dy * ca
             r2 = max(a * xp * xp + b * yp * yp, R2_MIN)
-            f, hb = radial.f_hb(r2 * inv_ts2, tables, buf, ibuf)
-            kk = 2.0 * ks * f
-            kb = ks * hb
+            kk = 2.0 * ks * f[i]
+            kb = ks * hb[i]
             ax2 = a * a * xp * xp / r2
             by2 = b * b * yp * yp / r2
             axy = a * b * xp * yp / r2
