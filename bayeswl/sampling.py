@@ -4,7 +4,9 @@
 prior transform, and plain settings, and returns a :class:`NestedRun` of numpy arrays. The nlive
 initial live points are drawn from the seeded ``rstate`` and evaluated in one batched call.
 With ``sample: rwalk`` and ``queue_size`` > 1 the random walks of a whole proposal queue advance
-in lockstep (:class:`BatchedRandomWalk`), one batched likelihood call per step; otherwise
+in lockstep (:class:`BatchedRandomWalk`), one batched likelihood call per step, and in static
+runs the unit-cube phase before the first bound update is batched too
+(:class:`BatchedUnitCube`); otherwise
 dynesty's own samplers call the likelihood one point at a time. Checkpoints are written every
 ``checkpoint_every`` seconds with dynesty's own save (write to a temporary file, then rename);
 ``resume=True`` continues an interrupted run from its checkpoint.
@@ -23,7 +25,7 @@ from typing import Any
 
 import dynesty
 import numpy as np
-from dynesty.internal_samplers import RWalkSampler, SamplerReturn
+from dynesty.internal_samplers import RWalkSampler, SamplerReturn, UnitCubeSampler
 from dynesty.utils import get_random_generator
 
 from .config import SamplerSpec
@@ -57,7 +59,91 @@ class NestedRun:
         return normalised_weights(self.logwt)
 
 
-class BatchedRandomWalk(RWalkSampler):
+class _SharesModel:
+    """Mixin of the batched samplers: they hold the vectorised likelihood and prior transform,
+    do their work in ``prepare_sampler`` and hand finished results to dynesty's queue."""
+
+    def _hold(self, kwargs) -> None:
+        self.loglike = kwargs["loglike"]
+        self.transform = kwargs["transform"]
+
+    def __deepcopy__(self, memo):
+        # dynesty deep-copies its internal sampler; the likelihood and prior transform are
+        # shared, not copied (a copy would also hide them from callers that instrument them)
+        memo[id(self.loglike)] = self.loglike
+        memo[id(self.transform)] = self.transform
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        return new
+
+    @staticmethod
+    def sample(args):
+        return args
+
+
+class BatchedUnitCube(_SharesModel, UnitCubeSampler):
+    """dynesty's sampling of the whole unit cube (its phase before the first bound update),
+    for a whole proposal queue in batched calls.
+
+    dynesty draws one uniform point at a time until one beats ln L*; here candidates for all
+    ``queue_size`` requests are drawn together and evaluated in one ``transform.batch`` and one
+    ``loglike.batch`` call, and the first ``queue_size`` that beat ln L* are the new points:
+    i.i.d. uniform in {ln L > ln L*}, as dynesty's. The batch size follows the acceptance of
+    the previous batch. ``ncalls`` counts every evaluation (those after the last accepted point
+    go to it).
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._hold(kwargs)
+        self.acceptance = 0.5
+
+    def prepare_sampler(
+        self,
+        loglstar=None,
+        points=None,
+        axes=None,
+        seeds=None,
+        prior_transform=None,
+        loglikelihood=None,
+        nested_sampler=None,
+    ):
+        rng = get_random_generator(seeds[0])
+        q = len(points)
+        got: list[tuple] = []
+        since = 0  # evaluations since the last accepted point
+        while len(got) < q:
+            want = q - len(got)
+            m = int(min(np.ceil(1.2 * want / self.acceptance), 100 * q))
+            u = rng.random((m, self.ndim))
+            v = self.transform.batch(u)
+            logl = np.asarray(self.loglike.batch(v), dtype=float)
+            good = np.flatnonzero(logl > loglstar)
+            self.acceptance = max(len(good), 1) / m
+            last = -1
+            for i in good[:want]:
+                got.append((u[i], v[i], float(logl[i]), since + i - last))
+                since, last = 0, i
+            since += m - 1 - last
+        u_, v_, l_, n_ = got[-1]
+        got[-1] = (u_, v_, l_, n_ + since)
+        return [
+            SamplerReturn(
+                u=u_,
+                v=v_,
+                logl=l_,
+                ncalls=int(n_),
+                evaluation_history=[],
+                tuning_info=None,
+                proposal_stats={"n_proposals": int(n_)},
+            )
+            for u_, v_, l_, n_ in got
+        ]
+
+
+class BatchedRandomWalk(_SharesModel, RWalkSampler):
     """dynesty's random walk, advanced in lockstep for the whole proposal queue.
 
     Each of the ``queue_size`` chains starts at a live point and takes exactly ``walks`` steps,
@@ -73,19 +159,7 @@ class BatchedRandomWalk(RWalkSampler):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.loglike = kwargs["loglike"]
-        self.transform = kwargs["transform"]
-
-    def __deepcopy__(self, memo):
-        # dynesty deep-copies its internal sampler; the likelihood and prior transform are
-        # shared, not copied (a copy would also hide them from callers that instrument them)
-        memo[id(self.loglike)] = self.loglike
-        memo[id(self.transform)] = self.transform
-        new = self.__class__.__new__(self.__class__)
-        memo[id(self)] = new
-        for key, value in self.__dict__.items():
-            setattr(new, key, copy.deepcopy(value, memo))
-        return new
+        self._hold(kwargs)
 
     def prepare_sampler(
         self,
@@ -148,10 +222,6 @@ class BatchedRandomWalk(RWalkSampler):
             )
             for i in range(q)
         ]
-
-    @staticmethod
-    def sample(args):
-        return args
 
 
 class _InProcessPool:
@@ -257,6 +327,12 @@ def run_nested(
                     live_points=_initial_live_points(rstate, nlive, ndim, prior_transform, loglike),
                     **kwargs,
                 )
+                if isinstance(kwargs["sample"], _SharesModel):
+                    # dynesty's constructor fixes its point-by-point unit-cube sampler for the
+                    # phase before the first bound update; that phase is batched too
+                    sampler.internal_sampler = BatchedUnitCube(
+                        ndim=ndim, loglike=loglike, transform=prior_transform
+                    )
             sampler.run_nested(dlogz=dlogz, **common)
         elif method == "dynamic":
             if resumed:

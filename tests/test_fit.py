@@ -350,8 +350,10 @@ def test_batched_random_walk_posterior_matches_analytic_gaussian():
     seen = []
     like.batch = lambda v, _f=like.batch: seen.append(np.atleast_2d(v).shape[0]) or _f(v)
     run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
-    # the walks evaluate the caller's likelihood object (dynesty's deep copy shares it)
-    assert run.ncall - 100 <= sum(seen) <= run.ncall + settings["nlive"] + 100
+    # the walks evaluate the caller's likelihood object (dynesty's deep copy shares it); dynesty
+    # counts neither the initial live points nor the proposals left in the queue at the stop
+    leftover = settings["queue_size"] * settings["walks"]
+    assert run.ncall <= sum(seen) <= run.ncall + settings["nlive"] + leftover
     w = run.weights()
     mean = w @ run.samples
     sd = np.sqrt(w @ (run.samples - mean) ** 2)
@@ -359,6 +361,47 @@ def test_batched_random_walk_posterior_matches_analytic_gaussian():
     assert np.all(np.abs(sd / like.sigma - 1) < 0.12)
     again = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
     assert np.array_equal(again.samples, run.samples) and again.logz == run.logz
+
+
+def test_batched_unit_cube_phase_draws_uniformly_above_the_threshold():
+    """The batched unit-cube phase returns points uniform in {ln L > ln L*} and counts every
+    evaluation: for ln L = −r²/2 about the cube's centre and ln L* = −R²/2, r²/R² of the
+    accepted points is uniform on [0, 1] (2-D), and the share of candidates inside is πR²."""
+    from dynesty.utils import get_seed_sequence
+
+    from bayeswl.sampling import BatchedUnitCube
+
+    evaluated = []
+
+    class Disc:
+        @staticmethod
+        def batch(v):
+            evaluated.append(-0.5 * np.sum((v - 0.5) ** 2, axis=1))
+            return evaluated[-1]
+
+    class Identity:
+        @staticmethod
+        def batch(u):
+            return u
+
+    radius = 0.3
+    sampler = BatchedUnitCube(ndim=2, loglike=Disc(), transform=Identity())
+    rng = np.random.default_rng(11)
+    got = []
+    for _ in range(50):
+        seeds = get_seed_sequence(rng, 40)
+        got += sampler.prepare_sampler(
+            loglstar=-0.5 * radius**2, points=[None] * 40, axes=[None] * 40, seeds=seeds
+        )
+    u = np.array([r.u for r in got])
+    r2 = np.sum((u - 0.5) ** 2, axis=1) / radius**2
+    assert len(got) == 2000 and np.all(r2 < 1)
+    assert stats.kstest(r2, "uniform").pvalue > 0.01
+    values = np.concatenate(evaluated)
+    assert sum(r.ncalls for r in got) == len(values)
+    # the candidates are uniform in the cube: the share inside the disc is its area
+    inside = np.mean(values > -0.5 * radius**2)
+    assert inside == pytest.approx(np.pi * radius**2, abs=4 * np.sqrt(0.2 / len(values)))
 
 
 def test_dynamic_posterior_batches_keep_evidence():
