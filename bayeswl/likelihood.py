@@ -59,7 +59,9 @@ _numerator_c = njit(jacobian_numerator, inline=True)
 #: the logarithm is paid once per block; the block loop has no branch, so LLVM vectorises it
 BLOCK = 16
 #: a block's product outside (1/BIG, BIG) (under- or overflow, a zero on the critical curve, a
-#: NaN) is recomputed galaxy by galaxy in logarithms, so the fast path never changes ln L
+#: NaN) is recomputed galaxy by galaxy in logarithms: no logarithm is taken of a product that
+#: lost its value (only a running product that dips below 1e-308 and climbs back above 1e-290
+#: within one block could lose digits: a factor < 1e-290, a galaxy ~1e-97 from a critical curve)
 BIG = 1e290
 
 
