@@ -21,18 +21,20 @@ except Exception:  # pragma: no cover - exercised by the fallback test (numba hi
 
 HAVE_NUMBA = numba is not None
 
-#: Reassociation and FMA contraction let LLVM vectorise sums over galaxies (measured 21 → 17 µs
-#: per point on the NFW kernel); no nnan/ninf, so the guards that map non-finite values to −∞
-#: stay in force.
+#: Reassociation and FMA contraction let LLVM vectorise sums over galaxies (with numpy's error
+#: model, below: numba's default checks every division for zero, a branch that stops
+#: vectorisation); no nnan/ninf, so the guards that map non-finite values to −∞ stay in force.
 FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 
 def njit(fn=None, *, fast: bool = False, inline: bool = False):
-    """``numba.njit(cache=True)`` (with :data:`FASTMATH` if ``fast``), or ``fn`` itself.
+    """``numba.njit(cache=True, error_model="numpy")`` (with :data:`FASTMATH` if ``fast``), or
+    ``fn`` itself.
 
-    ``inline``: numba inlines the function into its callers at its own IR level (a plain call
-    is an opaque function call to LLVM, which stops the caller's loop from being vectorised);
-    the inlined code takes the caller's fastmath flags.
+    ``error_model="numpy"``: a division by zero gives ±inf or NaN, as in the numpy path, instead
+    of a zero check and a raise in every iteration. ``inline``: numba inlines the function into
+    its callers at its own IR level, where the inlined code takes the caller's fastmath flags
+    (measured on the shape reduction's helpers: 5.6 → 5.0 µs per point).
     """
 
     def wrap(f):
