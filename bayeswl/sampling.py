@@ -60,10 +60,12 @@ class NestedRun:
 
 
 class _SharesModel:
-    """Mixin of the batched samplers: they hold the vectorised likelihood and prior transform,
-    do their work in ``prepare_sampler`` and hand finished results to dynesty's queue."""
+    """Mixin of the batched samplers: they hold the vectorised likelihood and prior transform
+    (keywords ``loglike``, ``transform``), do their work for the whole proposal queue in
+    ``prepare_sampler`` (:meth:`_queue`) and hand finished results to dynesty's queue."""
 
-    def _hold(self, kwargs) -> None:
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
         self.loglike = kwargs["loglike"]
         self.transform = kwargs["transform"]
 
@@ -77,6 +79,10 @@ class _SharesModel:
         for key, value in self.__dict__.items():
             setattr(new, key, copy.deepcopy(value, memo))
         return new
+
+    def prepare_sampler(self, loglstar=None, points=None, axes=None, seeds=None, **_):
+        """dynesty's hook, called once per queue: the new points, as ``SamplerReturn``s."""
+        return self._queue(loglstar, points, axes, get_random_generator(seeds[0]))
 
     @staticmethod
     def sample(args):
@@ -97,25 +103,14 @@ class BatchedUnitCube(_SharesModel, UnitCubeSampler):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._hold(kwargs)
         self.acceptance = 0.5
 
-    def prepare_sampler(
-        self,
-        loglstar=None,
-        points=None,
-        axes=None,
-        seeds=None,
-        prior_transform=None,
-        loglikelihood=None,
-        nested_sampler=None,
-    ):
-        rng = get_random_generator(seeds[0])
+    def _queue(self, loglstar, points, axes, rng):
         q = len(points)
-        got: list[tuple] = []
+        us, vs, logls, calls = [], [], [], []
         since = 0  # evaluations since the last accepted point
-        while len(got) < q:
-            want = q - len(got)
+        while len(logls) < q:
+            want = q - len(logls)
             m = int(min(np.ceil(1.2 * want / self.acceptance), 100 * q))
             u = rng.random((m, self.ndim))
             v = self.transform.batch(u)
@@ -124,22 +119,24 @@ class BatchedUnitCube(_SharesModel, UnitCubeSampler):
             self.acceptance = max(len(good), 1) / m
             last = -1
             for i in good[:want]:
-                got.append((u[i], v[i], float(logl[i]), since + i - last))
+                us.append(u[i])
+                vs.append(v[i])
+                logls.append(float(logl[i]))
+                calls.append(since + i - last)
                 since, last = 0, i
             since += m - 1 - last
-        u_, v_, l_, n_ = got[-1]
-        got[-1] = (u_, v_, l_, n_ + since)
+        calls[-1] += since
         return [
             SamplerReturn(
-                u=u_,
-                v=v_,
-                logl=l_,
-                ncalls=int(n_),
+                u=u,
+                v=v,
+                logl=logl,
+                ncalls=int(n),
                 evaluation_history=[],
                 tuning_info=None,
-                proposal_stats={"n_proposals": int(n_)},
+                proposal_stats={"n_proposals": int(n)},
             )
-            for u_, v_, l_, n_ in got
+            for u, v, logl, n in zip(us, vs, logls, calls, strict=True)
         ]
 
 
@@ -152,26 +149,12 @@ class BatchedRandomWalk(_SharesModel, RWalkSampler):
     does; dynesty's ``tune`` (inherited) adapts the scale to the target acceptance. The
     difference is the cost: every step of all chains is one vectorised prior transform and one
     vectorised likelihood call (``loglike.batch``, ``transform.batch``) instead of one Python
-    round trip per point, so the work happens here in :meth:`prepare_sampler` and
+    round trip per point, so the work happens here in ``prepare_sampler`` and
     :meth:`sample` only hands the finished results back to dynesty's queue. ``ncalls`` counts
     likelihood evaluations (proposals outside the unit cube are rejected without one).
     """
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self._hold(kwargs)
-
-    def prepare_sampler(
-        self,
-        loglstar=None,
-        points=None,
-        axes=None,
-        seeds=None,
-        prior_transform=None,
-        loglikelihood=None,
-        nested_sampler=None,
-    ):
-        rng = get_random_generator(seeds[0])
+    def _queue(self, loglstar, points, axes, rng):
         u = np.array(points, dtype=float)
         ax = np.array(axes, dtype=float)
         q, n = u.shape

@@ -115,6 +115,13 @@ def tables() -> np.ndarray:
     return build_tables()
 
 
+@njit
+def lookup_buffers(n):
+    """Scratch arrays of a kernel for :func:`f_hb_many` at n galaxies: q, its int64 view, f, hb."""
+    q = np.empty(n)
+    return q, q.view(np.int64), np.empty(n), np.empty(n)
+
+
 @njit(fast=True)
 def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
     """f[i] and hb[i] = 4h/X² at q[i] = X² from the tables (exact forms outside their range).

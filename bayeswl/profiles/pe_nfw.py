@@ -33,10 +33,7 @@ def pe_nfw_kernel(pp, consts, x, y, tables, kappa, g1, g2):  # pragma: no cover 
     Three loops over galaxies per row, as :func:`~bayeswl.profiles.nfw.nfw_kernel`.
     """
     n = x.size
-    q = np.empty(n)
-    qbits = q.view(np.int64)
-    f = np.empty(n)
-    hb = np.empty(n)
+    q, qbits, f, hb = radial.lookup_buffers(n)
     for k in range(pp.shape[0]):
         x0, y0, ks, inv_ts2 = halo_row_scales(pp, k, consts)
         if ks == 0.0:
