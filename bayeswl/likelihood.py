@@ -55,9 +55,11 @@ _b2_c = njit(jacobian_b2, inline=True)
 _numerator_c = njit(jacobian_numerator, inline=True)
 
 #: galaxies whose Jacobian factors are multiplied before one logarithm is taken: short enough
-#: that the product of BLOCK ordinary factors stays far inside the float range, long enough that
-#: the logarithm is paid once per block; the block loop has no branch, so LLVM vectorises it
-BLOCK = 16
+#: that the product of BLOCK ordinary factors stays far inside the float range (a weak-lensing
+#: factor is ~1/(1 + s)² ∈ [1/4, 1], so 32 of them ≥ 5e-20), long enough that the logarithm
+#: and the block's horizontal sums are paid rarely (16 → 32: 66 → 56 µs for 20 points); the
+#: block loop has no branch, so LLVM vectorises it
+BLOCK = 32
 #: a block's product outside (1/BIG, BIG) (under- or overflow, a zero on the critical curve, a
 #: NaN) is recomputed galaxy by galaxy in logarithms: no logarithm is taken of a product that
 #: lost its value (only a running product that dips below 1e-308 and climbs back above 1e-290
@@ -194,11 +196,15 @@ def _make_shape_kernel(exact: bool):
 
     def shape_loglike(kappa, g1, g2, e1, e2, root, beta, inv_s2, log_norm, out):
         n = e1.size
+        step = BLOCK if exact else max(n, 1)  # option 7 needs no blocks: one loop
         for k in range(kappa.shape[0]):
             chi2 = 0.0
             logj = 0.0
-            for start in range(0, n, BLOCK):
-                stop = min(start + BLOCK, n)
+            for blk in range((n + step - 1) // step):
+                # unsigned bounds: numba then adds no negative-index wrap-around to i, whose
+                # select made LLVM load every array through gathers (2-3x slower)
+                start = np.uint64(blk * step)
+                stop = np.uint64(min(blk * step + step, n))
                 prod = 1.0
                 for i in range(start, stop):
                     b = beta[i]
@@ -246,14 +252,9 @@ class CompiledLikelihood(ShearLikelihood):
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
-        k, n = t.shape[0], self.x.size
-        kappa = np.zeros((k, n))
-        g1 = np.zeros((k, n))
-        g2 = np.zeros((k, n))
+        kappa, g1, g2 = np.zeros((3, t.shape[0], self.x.size))
         for kern, keys, consts, aux in self._halos:
-            pp = np.empty((k, len(keys)))  # the halo's parameters in its profile's order
-            for j, key in enumerate(keys):
-                pp[:, j] = vals[key]
+            pp = np.column_stack([vals[key] for key in keys])  # the profile's parameter order
             kern(pp, consts, self.x, self.y, aux, kappa, g1, g2)
         out = np.empty(t.shape[0])
         self._reduce(

@@ -14,7 +14,9 @@ dynesty's own samplers call the likelihood one point at a time. Checkpoints are 
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import math
 import sys
 import time
 import warnings
@@ -24,6 +26,8 @@ from pathlib import Path
 from typing import Any
 
 import dynesty
+import dynesty.sampler
+import dynesty.utils
 import numpy as np
 from dynesty.internal_samplers import RWalkSampler, SamplerReturn, UnitCubeSampler
 from dynesty.utils import get_random_generator
@@ -207,6 +211,44 @@ class BatchedRandomWalk(_SharesModel, RWalkSampler):
         ]
 
 
+def progress_integration(loglstar, loglstar_new, logz, logvol, dlogvol, h):
+    """dynesty's per-iteration update of ln w, ln Z and H (``dynesty.utils.progress_integration``)
+    in scalar arithmetic.
+
+    dynesty writes the shell volume as scipy's ``logsumexp`` of two numbers, ~90 µs per
+    iteration through scipy's array-API layer (0.4-0.6 s of a 4 s fit); here it is
+    ln V + ln(½ expm1(Δ ln V)), the same quantity (to rounding). The other lines are dynesty's.
+    """
+    logdvol = logvol + math.log(0.5 * math.expm1(dlogvol))
+    logwt = np.logaddexp(loglstar_new, loglstar) + logdvol
+    logz_new = np.logaddexp(logz, logwt)
+    lzterm = (
+        math.exp(loglstar - logz_new + logdvol) * loglstar
+        + math.exp(loglstar_new - logz_new + logdvol) * loglstar_new
+    )
+    h_new = lzterm + math.exp(logz - logz_new) * (h + logz) - logz_new
+    return logwt, logz_new, h_new
+
+
+@contextlib.contextmanager
+def _scalar_progress_integration():
+    """dynesty's sampler uses :func:`progress_integration` while the block runs.
+
+    Only when dynesty.sampler still calls its utils' function by that name (dynesty 3.x);
+    otherwise dynesty's own code runs unchanged.
+    """
+    ours = getattr(dynesty.sampler, "progress_integration", None) is (
+        dynesty.utils.progress_integration
+    )
+    if ours:
+        dynesty.sampler.progress_integration = progress_integration
+    try:
+        yield
+    finally:
+        if ours:
+            dynesty.sampler.progress_integration = dynesty.utils.progress_integration
+
+
 class _InProcessPool:
     """The 'pool' dynesty needs for a proposal queue: plain ``map`` in this process."""
 
@@ -287,7 +329,7 @@ def run_nested(
     t0 = time.process_time()
     kwargs = _sampler_kwargs(spec, loglike, prior_transform)
     resumed = resume and ckpt is not None and Path(ckpt).exists()
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _scalar_progress_integration():
         warnings.simplefilter("ignore", RuntimeWarning)
         common = {
             "maxcall": maxcall,

@@ -415,3 +415,29 @@ def test_dynamic_posterior_batches_keep_evidence():
     # the batches add posterior samples: more effective samples than one nlive-150 run gives
     w = run.weights()
     assert 1.0 / np.sum(w**2) > 1.5 * 150
+
+
+def test_scalar_progress_integration_equals_dynestys_and_is_installed_only_during_a_run():
+    """bayeswl's scalar ln w, ln Z, H update against dynesty's own (logsumexp) function, at
+    nlive 20-2000 shrinkage steps and values from a real run's range; dynesty still calls the
+    function by that name (else the patch would silently do nothing) and gets its own back."""
+    import dynesty.sampler
+    import dynesty.utils
+
+    from bayeswl.sampling import _scalar_progress_integration, progress_integration
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        nlive = int(rng.integers(20, 2000))
+        dlogvol = np.log((nlive + 1.0) / nlive)
+        logvol = -rng.uniform(0, 60)
+        l0 = rng.uniform(-2000, 100)
+        args = (l0, l0 + rng.exponential(1.0), l0 + rng.uniform(-5, 5), logvol, dlogvol,
+                rng.uniform(0, 40))  # fmt: skip
+        ours = progress_integration(*args)
+        theirs = dynesty.utils.progress_integration(*args)
+        assert ours == pytest.approx(theirs, rel=1e-12, abs=1e-9)
+    assert dynesty.sampler.progress_integration is dynesty.utils.progress_integration
+    with _scalar_progress_integration():
+        assert dynesty.sampler.progress_integration is progress_integration
+    assert dynesty.sampler.progress_integration is dynesty.utils.progress_integration

@@ -128,13 +128,16 @@ def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
 
     ``qbits`` is an int64 view of ``q``: exponent → octave, top mantissa bits → cell, the rest
     → position t in the cell. This is frexp without the call (3 ns instead of 8 per lookup).
-    The table loop has no branch (the octave is clamped, so LLVM vectorises it, gathers
-    included); values outside the tables' range are then recomputed from the exact forms in
-    a second, scalar pass.
+    The table loop has no branch (the octave is clamped; it runs scalar all the same: LLVM
+    cannot rule out that the stores to f and hb alias the table); it counts the values outside
+    the tables' range, which a second pass, taken only then, recomputes from the exact forms.
     """
+    outside = 0
     for i in range(q.size):
         b = qbits[i]
-        o = min(max(((b >> 52) & 0x7FF) - 1022 - E_MIN, 0), N_OCT - 1)
+        octave = ((b >> 52) & 0x7FF) - 1022 - E_MIN
+        outside += (octave < 0) | (octave >= N_OCT)
+        o = min(max(octave, 0), N_OCT - 1)
         j = (b >> _FRAC_BITS) & (CELLS - 1)
         t = (b & ((1 << _FRAC_BITS) - 1)) * (1.0 / (1 << _FRAC_BITS))
         f[i] = tables[0, o, j, 0] + t * (
@@ -143,6 +146,8 @@ def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
         hb[i] = tables[1, o, j, 0] + t * (
             tables[1, o, j, 1] + t * (tables[1, o, j, 2] + t * tables[1, o, j, 3])
         )
+    if outside == 0:
+        return
     for i in range(q.size):
         o = ((qbits[i] >> 52) & 0x7FF) - 1022 - E_MIN
         if o < 0 or o >= N_OCT:
