@@ -240,21 +240,25 @@ class CompiledLikelihood(ShearLikelihood):
     def __post_init__(self):
         super().__post_init__()
         profiles = self.space.profiles
-        self._halos = [
-            (
-                type(p).kernel,
-                [f"{h.name}.{name}" for name in p.params],
-                p.kernel_constants(self.space.geometry),
-                p.kernel_aux(),
+        self._halos = []
+        for h, p in zip(self.space.config.halos, profiles, strict=True):
+            keys = [f"{h.name}.{name}" for name in p.params]
+            self._halos.append(
+                (
+                    type(p).kernel,
+                    keys,
+                    self.space.free_columns(keys),
+                    p.kernel_constants(self.space.geometry),
+                    p.kernel_aux(),
+                )
             )
-            for h, p in zip(self.space.config.halos, profiles, strict=True)
-        ]
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         kappa, g1, g2 = np.zeros((3, t.shape[0], self.x.size))
-        for kern, keys, consts, aux in self._halos:
-            pp = np.column_stack([vals[key] for key in keys])  # the profile's parameter order
+        for kern, keys, cols, consts, aux in self._halos:
+            # the halo's parameters in its profile's order
+            pp = t[:, cols] if cols is not None else np.column_stack([vals[k] for k in keys])
             kern(pp, consts, self.x, self.y, aux, kappa, g1, g2)
         out = np.empty(t.shape[0])
         self._reduce(

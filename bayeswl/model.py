@@ -112,6 +112,14 @@ class ModelSpace:
                 out[f"{h.name}.c200"] = self.geometry.concentration(out[f"{h.name}.m200"])
         return out
 
+    def free_columns(self, keys: list[str]) -> np.ndarray | None:
+        """The columns of a point that :meth:`values` returns for ``keys`` unchanged, or None
+        when any of them is fixed or derived (then only :meth:`values` has it)."""
+        derived = {f"{h.name}.c200" for h in self.config.halos if h.concentration_rule == MACCIO08}
+        if any(k not in self.names or k in derived for k in keys):
+            return None
+        return np.array([self.names.index(k) for k in keys])
+
     def halos(self, v: np.ndarray, *, values: dict[str, np.ndarray] | None = None) -> list[Halo]:
         """The model's halos at points ``v`` (or at already computed :meth:`values`)."""
         vals = self.values(v) if values is None else values

@@ -354,3 +354,38 @@ def test_compiled_kernels_are_reused_from_numba_cache(tmp_path):
         counts.append(tuple(int(c) for c in r.stdout.split()))
     assert counts[0] == (0, 2)  # compiled and written to the empty cache
     assert counts[1] == (2, 0)  # loaded
+
+
+def test_free_columns_are_what_values_returns_and_none_for_fixed_or_derived():
+    """The compiled path reads a halo's parameters straight from the point's columns only where
+    :meth:`ModelSpace.values` would return those columns unchanged."""
+    space = ModelSpace(
+        model_from_dict(
+            {
+                "name": "mix",
+                "halos": {
+                    "main": {
+                        "profile": "nfw",
+                        "x": "uniform(-5, 5)",
+                        "y": "fixed(1)",
+                        "m200": "uniform(1e14, 1e15)",
+                        "c200": "maccio08",
+                    },
+                    "sub1": {
+                        "profile": "nfw",
+                        "position": "circle(0, 49, 25)",
+                        "m200": "uniform(1e13, 1e14)",
+                        "c200": "uniform(1, 10)",
+                    },
+                },  # fmt: skip
+            }
+        )
+    )
+    theta = space.transform(np.random.default_rng(5).random((7, space.ndim)))
+    vals = space.values(theta)
+    sub = ["sub1.x", "sub1.y", "sub1.m200", "sub1.c200"]
+    cols = space.free_columns(sub)
+    assert np.array_equal(theta[:, cols], np.column_stack([vals[k] for k in sub]))
+    assert space.free_columns(["main.x", "main.m200"]) is not None
+    assert space.free_columns(["main.x", "main.y"]) is None  # fixed
+    assert space.free_columns(["main.m200", "main.c200"]) is None  # derived from the mass
