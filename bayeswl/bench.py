@@ -290,7 +290,14 @@ def _timed_tasks(run, tasks, workers: int) -> tuple[float, list[float]]:
 def bench_batch(quick: bool) -> dict:
     """Throughput of the batch machinery: 1 vs 2 workers on the shrunk Fig. 3 study, then a
     measured sample of every study of the paper (its run file's tasks, strided across models,
-    configurations, masses and realisations) on 2 workers, scaled to the study's full grid."""
+    configurations, masses and realisations) on 2 workers, scaled to the study's full grid.
+
+    A batch pays its workers' start-up (spawn, imports, loading the compiled kernels) once; a
+    6-task sample pays it as often as a 6,000-task grid does. It is measured here as the wall
+    time of the first 2 tasks on 2 workers less one pair of tasks at the 2-worker run's steady
+    rate, and each study's grid hours are given with it taken out (``grid_hours_2_workers``,
+    the grid run as one batch per study) and in (``..._raw``, the sample's own rate).
+    """
     from .batch.runspec import load_run
     from .batch.tasks import make_tasks
 
@@ -302,21 +309,29 @@ def bench_batch(quick: bool) -> dict:
         out[f"workers_{workers}"] = {"tasks": len(cpu), "wall_s": wall,
                                      "fits_per_hour": 3600 * len(cpu) / wall}  # fmt: skip
     out["scaling_2_vs_1"] = out["workers_2"]["fits_per_hour"] / out["workers_1"]["fits_per_hour"]
+    first_pair, _ = _timed_tasks(run, tasks[:2], 2)
+    pair = (out["workers_2"]["wall_s"] - first_pair) / (len(tasks) / 2 - 1)
+    startup = max(first_pair - pair, 0.0)
+    out["startup_s"] = startup
     per_sample = 2 if quick else 6
-    total_h = 0.0
+    total_h = raw_h = 0.0
     for name in PAPER_STUDIES:
         study = load_run(shipped(f"runs/{name}.yaml"))
         all_tasks = make_tasks(study)
         stride = max(1, len(all_tasks) // per_sample)
         sample = all_tasks[::stride][:per_sample]
         wall, cpu = _timed_tasks(study, sample, 2)
-        rate = 3600 * len(cpu) / wall
+        rate = 3600 * len(cpu) / max(wall - startup, 1e-9)
         hours = len(all_tasks) / rate
         total_h += hours
+        raw_h += len(all_tasks) * wall / (3600 * len(cpu))
         out[f"study_{name}"] = {"grid_tasks": len(all_tasks), "sampled": len(cpu),
-                                "cpu_s_per_fit": float(np.mean(cpu)), "fits_per_hour": rate,
-                                "grid_hours_2_workers": hours}  # fmt: skip
+                                "cpu_s_per_fit": float(np.mean(cpu)), "wall_s": wall,
+                                "fits_per_hour": rate, "grid_hours_2_workers": hours,
+                                "grid_hours_2_workers_raw": len(all_tasks) * wall
+                                / (3600 * len(cpu))}  # fmt: skip
     out["paper_grid_hours_2_workers"] = total_h
+    out["paper_grid_hours_2_workers_raw"] = raw_h
     out["cpu_count"] = os.cpu_count()
     return out
 

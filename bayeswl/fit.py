@@ -110,7 +110,9 @@ def fit_catalogue(
     )
     log_prior = space.log_prior(run.samples)
     est = estimates(run.samples, run.logwt, run.logl, log_prior)
-    polished = polish_maximum(loglike.batch, space.transform, run.samples_u, run.logl)
+    polished = polish_maximum(
+        loglike.batch, space.transform, run.samples_u, run.logl, run.weights()
+    )
     est["ml_polished"] = polished.theta
     prov = {
         "bayeswl_version": __version__,

@@ -135,10 +135,11 @@ class ShearLikelihood:
         return out
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
-        kappa, gamma = total_kappa_gamma(
-            self.space.halos(t, values=vals), self.x, self.y, self.beta, self.space.geometry
-        )
-        return self.shape_terms(kappa, gamma) + self.log_norm
+        with np.errstate(all="ignore"):  # non-finite values become -inf in batch()
+            kappa, gamma = total_kappa_gamma(
+                self.space.halos(t, values=vals), self.x, self.y, self.beta, self.space.geometry
+            )
+            return self.shape_terms(kappa, gamma) + self.log_norm
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :data:`CHUNK`."""
@@ -147,10 +148,9 @@ class ShearLikelihood:
         for i in range(0, theta.shape[0], CHUNK):
             t = theta[i : i + CHUNK]
             vals = self.space.values(t)
-            with np.errstate(all="ignore"):
-                logl = self._chunk(t, vals)
-            logl = np.where(np.isfinite(logl), logl, -np.inf)
-            out[i : i + CHUNK] = np.where(self.space.allowed(t, values=vals), logl, -np.inf)
+            logl = self._chunk(t, vals)
+            ok = self.space.allowed(t, values=vals) & np.isfinite(logl)
+            out[i : i + CHUNK] = np.where(ok, logl, -np.inf)
         return out
 
     def __call__(self, theta: np.ndarray) -> float:

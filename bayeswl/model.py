@@ -36,6 +36,9 @@ class ModelSpace:
     _blocks: list[_Block] = field(init=False, repr=False)
     _groups: list = field(init=False, repr=False)
     _joint: list = field(init=False, repr=False)
+    _free: list = field(init=False, repr=False)
+    _fixed: list = field(init=False, repr=False)
+    _derived: list = field(init=False, repr=False)
 
     def __post_init__(self):
         names, blocks = [], []
@@ -68,6 +71,17 @@ class ModelSpace:
             for cls, bs in groups.items()
         ]
         self._joint = [b for b in blocks if len(b.cols) > 1]
+        # what values() returns, precomputed: (name, column) of free parameters, (name, value)
+        # of fixed ones, (name of c200, name of m200) of concentrations from the mass
+        self._free = [
+            (t, c) for b in blocks if b.cols for c, t in zip(b.cols, b.targets, strict=True)
+        ]
+        self._fixed = [(b.targets[0], b.prior.value) for b in blocks if not b.cols]
+        self._derived = [
+            (f"{h.name}.c200", f"{h.name}.m200")
+            for h in self.config.halos
+            if h.concentration_rule == MACCIO08
+        ]
 
     @property
     def ndim(self) -> int:
@@ -100,22 +114,17 @@ class ModelSpace:
         """Every parameter ``halo.param`` (free, fixed and derived) as (K,) arrays."""
         v = np.atleast_2d(v)
         k = v.shape[0]
-        out: dict[str, np.ndarray] = {}
-        for b in self._blocks:
-            if b.cols:
-                for c, t in zip(b.cols, b.targets, strict=True):
-                    out[t] = v[:, c]
-            else:
-                out[b.targets[0]] = np.full(k, b.prior.value)
-        for h in self.config.halos:
-            if h.concentration_rule == MACCIO08:
-                out[f"{h.name}.c200"] = self.geometry.concentration(out[f"{h.name}.m200"])
+        out: dict[str, np.ndarray] = {t: v[:, c] for t, c in self._free}
+        for t, value in self._fixed:
+            out[t] = np.full(k, value)
+        for c200, m200 in self._derived:
+            out[c200] = self.geometry.concentration(out[m200])
         return out
 
     def free_columns(self, keys: list[str]) -> np.ndarray | None:
         """The columns of a point that :meth:`values` returns for ``keys`` unchanged, or None
         when any of them is fixed or derived (then only :meth:`values` has it)."""
-        derived = {f"{h.name}.c200" for h in self.config.halos if h.concentration_rule == MACCIO08}
+        derived = {c200 for c200, _ in self._derived}
         if any(k not in self.names or k in derived for k in keys):
             return None
         return np.array([self.names.index(k) for k in keys])

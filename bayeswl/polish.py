@@ -4,8 +4,14 @@ The paper's ML estimate is the peak of the likelihood surface; the best of a few
 nested-sampling points only lies near it (its scatter over realisations adds sampling noise to
 the estimator's). :func:`polish_maximum` starts Nelder–Mead from the ``n_start`` best distinct
 samples in the unit cube (so the search stays inside the prior's support, statements give
-−∞ there as everywhere) and returns the best point found. Deterministic: no random numbers.
-Knows likelihoods and transforms as callables only, nothing of samplers or files.
+−∞ there as everywhere) and returns the best point found. The search runs in coordinates
+whitened by the posterior covariance of the samples (unit-cube offsets in units of the
+posterior's own spread), with a first simplex of one posterior σ along each whitened axis:
+the default simplex (5% of each coordinate) is 10-100x wider than a weak-lensing posterior in
+the cube, and its tolerances then stand for no fixed share of σ. Measured on the baseline
+model (8 realisations): the same maxima (ln L within 1e-5, or higher) with about half the
+likelihood calls. Deterministic: no random numbers. Knows likelihoods and transforms as
+callables only, nothing of samplers or files.
 """
 
 from __future__ import annotations
@@ -33,13 +39,18 @@ def polish_maximum(
     transform: Callable[[np.ndarray], np.ndarray],
     samples_u: np.ndarray,
     logl: np.ndarray,
+    weights: np.ndarray,
     *,
     n_start: int = 3,
     maxfev: int = 3000,
+    xatol: float = 1e-3,
+    fatol: float = 1e-6,
 ) -> Polished:
     """Maximise ``loglike(transform(u))`` over u ∈ [0, 1]^D from the best samples.
 
-    ``loglike`` and ``transform`` are batched: (K, D) → (K,) and (K, D) → (K, D).
+    ``loglike`` and ``transform`` are batched: (K, D) → (K,) and (K, D) → (K, D); ``weights``
+    are the samples' normalised posterior weights (for the whitening). Convergence: the simplex
+    within ``xatol`` posterior σ and its ln L values within ``fatol``.
     """
     order = np.argsort(-logl, kind="stable")
     starts = []
@@ -49,23 +60,41 @@ def polish_maximum(
         if len(starts) == n_start:
             break
     d = samples_u.shape[1]
+    scale = _whitening(samples_u, weights)
     nfev = 0
 
-    def objective(u):
-        v = loglike(transform(np.clip(u, 0.0, 1.0)[None, :]))[0]
+    def objective(z, u0):
+        u = u0 + scale @ z
+        if np.any((u < 0.0) | (u > 1.0)):
+            return _WORST
+        v = loglike(transform(u[None, :]))[0]
         return -v if np.isfinite(v) else _WORST
 
+    simplex = np.vstack([np.zeros(d), np.eye(d)])
     best_u, best = starts[0], -float(logl[order[0]])
     for u0 in starts:
         r = minimize(
             objective,
-            u0,
+            np.zeros(d),
+            args=(u0,),
             method="Nelder-Mead",
-            bounds=[(0.0, 1.0)] * d,
-            options={"maxfev": maxfev, "xatol": 1e-7, "fatol": 1e-6},
-        )
+            options={"maxfev": maxfev, "xatol": xatol, "fatol": fatol,
+                     "initial_simplex": simplex, "adaptive": True},
+        )  # fmt: skip
         nfev += int(r.nfev)
         if r.fun < best:
-            best_u, best = np.clip(r.x, 0.0, 1.0), float(r.fun)
+            best_u, best = u0 + scale @ r.x, float(r.fun)
     theta = transform(best_u[None, :])[0]
     return Polished(theta=theta, logl=-best, logl_start=float(logl[order[0]]), nfev=nfev)
+
+
+def _whitening(samples_u: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """A (D, D) factor L of the samples' weighted covariance, C = L Lᵀ (its diagonal's square
+    root where C is singular), so that u = u₀ + L z measures z in posterior σ."""
+    mean = weights @ samples_u
+    dev = samples_u - mean
+    cov = dev.T @ (dev * weights[:, None])
+    try:
+        return np.linalg.cholesky(cov + 1e-15 * np.eye(len(cov)))
+    except np.linalg.LinAlgError:
+        return np.diag(np.sqrt(np.maximum(np.diag(cov), 1e-15)))

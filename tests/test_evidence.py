@@ -73,3 +73,28 @@ def test_evidence_equals_a_brute_force_integral(form):
     assert res.attrs["logl_max_polished"] >= logl[i, j] - 1e-3
     assert res.attrs["logl_max_polished"] >= res.attrs["logl_max_sampled"]
     assert np.all(np.abs(res.estimates["ml_polished"][k] - [g[i], g[j]]) < 2 * dx)
+
+
+def test_polish_finds_the_analytic_maximum_of_a_narrow_correlated_gaussian():
+    """ln L a 4-D Gaussian in the unit cube, σ ~ 1e-3 with correlation 0.95 (a weak-lensing
+    posterior's size in the cube): from posterior samples, the polish lands on the analytic peak
+    to 1e-3 σ and its ln L to 1e-6 of the maximum."""
+    from bayeswl.polish import polish_maximum
+
+    rng = np.random.default_rng(8)
+    mu = np.array([0.31, 0.52, 0.77, 0.45])
+    sd = np.array([1e-3, 3e-3, 2e-3, 5e-4])
+    corr = np.full((4, 4), 0.95) + 0.05 * np.eye(4)
+    cov = corr * np.outer(sd, sd)
+    prec = np.linalg.inv(cov)
+
+    def loglike(u):
+        d = u - mu
+        return -0.5 * np.einsum("ki,ij,kj->k", d, prec, d)
+
+    samples = rng.multivariate_normal(mu, cov, size=400)
+    w = np.full(len(samples), 1.0 / len(samples))
+    res = polish_maximum(loglike, lambda u: u, samples, loglike(samples), w)
+    assert res.logl > -1e-6 and res.logl >= res.logl_start
+    z = np.linalg.solve(np.linalg.cholesky(cov), res.theta - mu)
+    assert np.all(np.abs(z) < 1e-3)
