@@ -323,13 +323,13 @@ def bench_batch(quick: bool) -> dict:
         wall, cpu = _timed_tasks(study, sample, 2)
         rate = 3600 * len(cpu) / max(wall - startup, 1e-9)
         hours = len(all_tasks) / rate
+        raw = len(all_tasks) * wall / (3600 * len(cpu))
         total_h += hours
-        raw_h += len(all_tasks) * wall / (3600 * len(cpu))
+        raw_h += raw
         out[f"study_{name}"] = {"grid_tasks": len(all_tasks), "sampled": len(cpu),
                                 "cpu_s_per_fit": float(np.mean(cpu)), "wall_s": wall,
                                 "fits_per_hour": rate, "grid_hours_2_workers": hours,
-                                "grid_hours_2_workers_raw": len(all_tasks) * wall
-                                / (3600 * len(cpu))}  # fmt: skip
+                                "grid_hours_2_workers_raw": raw}  # fmt: skip
     out["paper_grid_hours_2_workers"] = total_h
     out["paper_grid_hours_2_workers_raw"] = raw_h
     out["cpu_count"] = os.cpu_count()
