@@ -42,7 +42,7 @@ def polish_maximum(
     weights: np.ndarray,
     *,
     n_start: int = 3,
-    maxfev: int = 3000,
+    maxfev: int | None = None,
     xatol: float = 1e-3,
     fatol: float = 1e-6,
 ) -> Polished:
@@ -50,7 +50,10 @@ def polish_maximum(
 
     ``loglike`` and ``transform`` are batched: (K, D) → (K,) and (K, D) → (K, D); ``weights``
     are the samples' normalised posterior weights (for the whitening). Convergence: the simplex
-    within ``xatol`` posterior σ and its ln L values within ``fatol``.
+    within ``xatol`` posterior σ and its ln L values within ``fatol``; ``maxfev`` calls per start
+    at most (default 1000 D: Nelder–Mead's calls grow ~D², and a fixed 3,000 stopped 12-parameter
+    fits 0.01-0.5 short of their maximum in ln L, positions up to 2.4σ off; 1000 D reached the
+    maximum that 30,000 calls per start find, to the last digit, in the three Fig. 6 fits tried).
     """
     order = np.argsort(-logl, kind="stable")
     starts = []
@@ -60,6 +63,7 @@ def polish_maximum(
         if len(starts) == n_start:
             break
     d = samples_u.shape[1]
+    maxfev = 1000 * d if maxfev is None else maxfev
     scale = _whitening(samples_u, weights)
     nfev = 0
 
