@@ -142,6 +142,7 @@ def fit_catalogue(
         "logl_max_sampled": polished.logl_start,
         "logl_max_polished": polished.logl,
         "polish_nfev": polished.nfev,
+        "polish_converged": polished.converged,
     }
     sky = None
     if "centre_ra" in table.meta and "centre_dec" in table.meta:

@@ -32,6 +32,7 @@ class Polished:
     logl: float
     logl_start: float  # the best sample's ln L
     nfev: int
+    converged: bool  # every start met the tolerances within its budget
 
 
 def polish_maximum(
@@ -66,6 +67,7 @@ def polish_maximum(
     maxfev = 1000 * d if maxfev is None else maxfev
     scale = _whitening(samples_u, weights)
     nfev = 0
+    converged = True
 
     def objective(z, u0):
         u = u0 + scale @ z
@@ -86,10 +88,17 @@ def polish_maximum(
                      "initial_simplex": simplex, "adaptive": True},
         )  # fmt: skip
         nfev += int(r.nfev)
+        converged &= bool(r.success)
         if r.fun < best:
             best_u, best = u0 + scale @ r.x, float(r.fun)
     theta = transform(best_u[None, :])[0]
-    return Polished(theta=theta, logl=-best, logl_start=float(logl[order[0]]), nfev=nfev)
+    return Polished(
+        theta=theta,
+        logl=-best,
+        logl_start=float(logl[order[0]]),
+        nfev=nfev,
+        converged=converged,
+    )
 
 
 def _whitening(samples_u: np.ndarray, weights: np.ndarray) -> np.ndarray:

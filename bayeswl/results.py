@@ -42,6 +42,7 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("logl_max_sampled", "attr", "highest ln L among the samples (the ml estimate)"),
     ("logl_max_polished", "attr", "ln L at ml_polished (>= logl_max_sampled)"),
     ("polish_nfev", "attr", "likelihood calls of the Nelder-Mead polish"),
+    ("polish_converged", "attr", "every polish start met its tolerances within 1000 D calls"),
     ("param_names", "dataset", "(D,) names halo.param of the free parameters"),
     ("samples/params", "dataset", "(n, D) dead + final live points, physical units"),
     ("samples/u", "dataset", "(n, D) the same in the unit cube"),

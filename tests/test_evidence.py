@@ -96,5 +96,8 @@ def test_polish_finds_the_analytic_maximum_of_a_narrow_correlated_gaussian():
     w = np.full(len(samples), 1.0 / len(samples))
     res = polish_maximum(loglike, lambda u: u, samples, loglike(samples), w)
     assert res.logl > -1e-6 and res.logl >= res.logl_start
+    assert res.converged
+    short = polish_maximum(loglike, lambda u: u, samples, loglike(samples), w, maxfev=20)
+    assert not short.converged and short.nfev <= 3 * 20 + 3
     z = np.linalg.solve(np.linalg.cholesky(cov), res.theta - mu)
     assert np.all(np.abs(z) < 1e-3)
