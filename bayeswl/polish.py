@@ -104,9 +104,7 @@ def polish_maximum(
 def _whitening(samples_u: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """A (D, D) factor L of the samples' weighted covariance, C = L Lᵀ (its diagonal's square
     root where C is singular), so that u = u₀ + L z measures z in posterior σ."""
-    mean = weights @ samples_u
-    dev = samples_u - mean
-    cov = dev.T @ (dev * weights[:, None])
+    cov = np.atleast_2d(np.cov(samples_u, rowvar=False, aweights=weights, bias=True))  # D = 1: 0-d
     try:
         return np.linalg.cholesky(cov + 1e-15 * np.eye(len(cov)))
     except np.linalg.LinAlgError:

@@ -122,6 +122,12 @@ def lookup_buffers(n):
     return q, q.view(np.int64), np.empty(n), np.empty(n)
 
 
+@njit(inline=True)
+def _octave(bits):
+    """The table octave of q from its IEEE-754 bits (< 0 or >= N_OCT: outside the tables)."""
+    return ((bits >> 52) & 0x7FF) - 1022 - E_MIN
+
+
 @njit(fast=True)
 def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
     """f[i] and hb[i] = 4h/X² at q[i] = X² from the tables (exact forms outside their range).
@@ -135,7 +141,7 @@ def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
     outside = 0
     for i in range(q.size):
         b = qbits[i]
-        octave = ((b >> 52) & 0x7FF) - 1022 - E_MIN
+        octave = _octave(b)
         outside += (octave < 0) | (octave >= N_OCT)
         o = min(max(octave, 0), N_OCT - 1)
         j = (b >> _FRAC_BITS) & (CELLS - 1)
@@ -149,7 +155,7 @@ def f_hb_many(q, qbits, tables, f, hb):  # pragma: no cover - compiled
     if outside == 0:
         return
     for i in range(q.size):
-        o = ((qbits[i] >> 52) & 0x7FF) - 1022 - E_MIN
+        o = _octave(qbits[i])
         if o < 0 or o >= N_OCT:
             fi, h = f_h_scalar(math.sqrt(q[i]))
             f[i] = fi
