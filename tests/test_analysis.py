@@ -156,6 +156,33 @@ def test_report_json_validates_against_schema(tiny_report):
     assert "bias_fits" in a and a["bias_fits"]["sub1"]["ml"]["radial"]["n_points"] == 3
 
 
+def test_report_counts_polish_convergence_from_result_files(tiny_report):
+    import h5py
+
+    from bayeswl.analysis.study_numbers import polish_summary
+    from bayeswl.report.render import _polish_sentence
+
+    out, paths = tiny_report
+    flags = []
+    for f in sorted((out.parent / "out" / "results").rglob("*.h5")):
+        with h5py.File(f, "r") as h:
+            flags.append(bool(h.attrs["polish_converged"]))
+    pol = json.loads(paths["json"].read_text())["analysis"]["polish"]
+    assert len(flags) == 12 and pol["recorded"] == 12 and pol["not_recorded"] == 0
+    assert pol["converged"] == sum(flags)
+    assert f"converged in {sum(flags)} of 12 fits" in paths["md"].read_text()
+    # a file that predates the flag, and two fits that did not converge
+    rows = [{"key": "c/m/a/r1", "polish_converged": True}, {"key": "c/m/a/r2"},
+            {"key": "c/m/a/r3", "polish_converged": False},
+            {"key": "c/m/a/r0", "polish_converged": False}]  # fmt: skip
+    pol = polish_summary(rows, listed=1)
+    assert pol == {"recorded": 3, "converged": 1, "not_recorded": 1,
+                   "not_converged_keys": ["c/m/a/r0"]}  # fmt: skip
+    sentence = _polish_sentence(pol)
+    assert "converged in 1 of 3 fits (1 older" in sentence
+    assert "not in c/m/a/r0 and 1 more" in sentence
+
+
 def test_compare_run_directory(tiny_report):
     from bayeswl.summary import compare_paths
 

@@ -66,9 +66,26 @@ def collect(store) -> list[dict]:
                 "calibration_run": bool(res.provenance.get("calibration_run", False)),
                 "ncall": int(res.attrs["ncall"]),
                 "runtime_s": float(res.attrs["runtime_s"]),
+                # absent from result files written before bayeswl recorded it
+                "polish_converged": (
+                    bool(res.attrs["polish_converged"]) if "polish_converged" in res.attrs else None
+                ),
             }
         )
     return rows
+
+
+def polish_summary(rows: list[dict], listed: int = 10) -> dict:
+    """How many fits' ML polish converged (every start within its tolerances and budget),
+    among the fits whose result file records it; the first ``listed`` keys that did not."""
+    known = [r for r in rows if r.get("polish_converged") is not None]
+    failed = sorted(r["key"] for r in known if not r["polish_converged"])
+    return {
+        "recorded": len(known),
+        "converged": len(known) - len(failed),
+        "not_recorded": len(rows) - len(known),
+        "not_converged_keys": failed[:listed],
+    }
 
 
 def primary_model(rows: list[dict], store_root: Path) -> str:
@@ -147,6 +164,7 @@ def analyse(rows: list[dict], store_root: Path, *, dataset=None) -> dict:
         "ncall_median": float(np.median([r["ncall"] for r in rows])),
         "cpu_s_median": float(np.median([r["runtime_s"] for r in rows])),
         "realisations_per_cell": _cell_counts(prow, xvar),
+        "polish": polish_summary(rows),
     }
     ds = study_dataset(rows) if dataset is None else dataset
     out["delta"] = {

@@ -187,9 +187,24 @@ def _intro_section(a, report, figs, summ) -> list[tuple]:
             f"Models: {', '.join(a['models'])}; positions from "
             f"{a['primary_model']}. Configurations: {', '.join(a['configs'])}. "
             f"Median {a['ncall_median']:.0f} likelihood calls and "
-            f"{a['cpu_s_median']:.1f} CPU-s per fit.",
+            f"{a['cpu_s_median']:.1f} CPU-s per fit. {_polish_sentence(a['polish'])}",
         ),
     ]
+
+
+def _polish_sentence(pol: dict) -> str:
+    """One sentence on the ML polish's convergence (analysis ``polish``)."""
+    if not pol["recorded"]:
+        return "The result files do not record whether the ML polish converged."
+    s = f"The ML polish converged in {pol['converged']} of {pol['recorded']} fits"
+    if pol["not_recorded"]:
+        s += f" ({pol['not_recorded']} older result files do not record it)"
+    failed = pol["not_converged_keys"]
+    if pol["converged"] < pol["recorded"]:
+        more = pol["recorded"] - pol["converged"] - len(failed)
+        s += "; not in " + ", ".join(failed) + (f" and {more} more" if more else "")
+        s += " (their ml_polished estimate may be short of the maximum)"
+    return s + "."
 
 
 def _settings_section(a, report, figs, summ) -> list[tuple]:
