@@ -295,8 +295,10 @@ def bench_batch(quick: bool) -> dict:
     A batch pays its workers' start-up (spawn, imports, loading the compiled kernels) once; a
     6-task sample pays it as often as a 6,000-task grid does. It is measured here as the wall
     time of the first 2 tasks on 2 workers less one pair of tasks at the 2-worker run's steady
-    rate, and each study's grid hours are given with it taken out (``grid_hours_2_workers``,
-    the grid run as one batch per study) and in (``..._raw``, the sample's own rate).
+    rate (and likewise for one worker, which gives the scaling with start-up taken out: that of
+    a batch long enough for start-up not to count), and each study's grid hours are given with
+    it taken out (``grid_hours_2_workers``, the grid run as one batch per study) and in
+    (``..._raw``, the sample's own rate).
     """
     from .batch.runspec import load_run
     from .batch.tasks import make_tasks
@@ -313,6 +315,15 @@ def bench_batch(quick: bool) -> dict:
     pair = (out["workers_2"]["wall_s"] - first_pair) / (len(tasks) / 2 - 1)
     startup = max(first_pair - pair, 0.0)
     out["startup_s"] = startup
+    # the same for one worker: its first task less one task at its steady rate; the scaling
+    # of an arbitrarily long batch is the ratio of the two steady rates
+    first_one, _ = _timed_tasks(run, tasks[:1], 1)
+    one = (out["workers_1"]["wall_s"] - first_one) / (len(tasks) - 1)
+    startup_1 = max(first_one - one, 0.0)
+    out["startup_1_worker_s"] = startup_1
+    out["scaling_2_vs_1_startup_out"] = (out["workers_1"]["wall_s"] - startup_1) / max(
+        out["workers_2"]["wall_s"] - startup, 1e-9
+    )
     per_sample = 2 if quick else 6
     total_h = raw_h = 0.0
     for name in PAPER_STUDIES:
