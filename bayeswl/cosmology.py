@@ -7,7 +7,7 @@ M_sun/Mpc^2, angles in arcsec. Masses are M200c (CONVENTIONS).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import astropy.cosmology as apc
 import astropy.units as u
@@ -34,6 +34,25 @@ def make_cosmology(spec: str | dict | None = None) -> apc.FLRW:
     """
     if spec is None:
         spec = DEFAULT_COSMOLOGY
+    if isinstance(spec, dict):
+        key = tuple(sorted(spec.items()))
+        try:
+            hash(key)
+        except TypeError:  # a list-valued parameter (e.g. m_nu): built each time
+            return _make_cosmology(spec)
+        return _cosmology_from_items(key)
+    return _make_cosmology(spec)
+
+
+@lru_cache(maxsize=64)
+def _cosmology_from_items(items: tuple) -> apc.FLRW:
+    """One instance per parameter set: building an astropy cosmology costs ~10 ms (its
+    critical density goes through unit composition), several times per batch task, and the
+    instances are immutable, so sharing them is safe."""
+    return _make_cosmology(dict(items))
+
+
+def _make_cosmology(spec: str | dict) -> apc.FLRW:
     if isinstance(spec, str):
         if spec in apc.realizations.available:
             return getattr(apc, spec)

@@ -233,3 +233,29 @@ def test_cosmology_by_name():
         BayeswlInputError, match=r"^m.yaml: cosmology: unknown cosmology; known: .*Planck18"
     ):
         model_from_dict(d, source="m.yaml")
+
+
+def test_cosmology_from_parameters_is_astropys_and_shared():
+    import astropy.cosmology as apc
+    import astropy.units as u
+    import numpy as np
+
+    from bayeswl.cosmology import make_cosmology
+
+    spec = {"name": "FlatLambdaCDM", "H0": 67.0, "Om0": 0.31, "Tcmb0": 0}
+    c1 = make_cosmology(spec)
+    ref = apc.FlatLambdaCDM(H0=67.0, Om0=0.31, Tcmb0=0)
+    assert c1 == ref
+    z = np.array([0.3, 0.6, 1.5])
+    np.testing.assert_array_equal(
+        c1.angular_diameter_distance(z).value, ref.angular_diameter_distance(z).value
+    )
+    # the same parameters in another order give the same (immutable) instance; others do not
+    assert make_cosmology(dict(reversed(list(spec.items())))) is c1
+    assert make_cosmology({**spec, "H0": 70.0}) is not c1
+    # a list-valued parameter is not hashable: built each time, still astropy's cosmology
+    nu = {"name": "FlatLambdaCDM", "H0": 70, "Om0": 0.3, "Tcmb0": 2.7, "m_nu": [0, 0, 0.06]}
+    got = make_cosmology(nu)
+    assert got.m_nu[-1] == 0.06 * u.eV and got is not make_cosmology(nu)
+    with pytest.raises(BayeswlInputError, match=r"cosmology\.name: unknown astropy"):
+        make_cosmology({**spec, "name": "NoSuchCosmology"})
