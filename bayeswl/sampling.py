@@ -20,7 +20,7 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -230,23 +230,63 @@ def progress_integration(loglstar, loglstar_new, logz, logvol, dlogvol, h):
     return logwt, logz_new, h_new
 
 
-@contextlib.contextmanager
-def _scalar_progress_integration():
-    """dynesty's sampler uses :func:`progress_integration` while the block runs.
+class SpawnedSeeds(Sequence):
+    """``SeedSequence(entropy).spawn(n)``, each child made only when it is asked for.
 
-    Only when dynesty.sampler still calls its utils' function by that name (dynesty 3.x);
-    otherwise dynesty's own code runs unchanged.
+    Child i of a spawn is ``SeedSequence(entropy, spawn_key=(i,))`` (numpy's definition of
+    ``spawn``), so every item equals the eager list's, and ``rstate`` advanced the same.
     """
-    ours = getattr(dynesty.sampler, "progress_integration", None) is (
-        dynesty.utils.progress_integration
-    )
-    if ours:
-        dynesty.sampler.progress_integration = progress_integration
+
+    def __init__(self, entropy: np.ndarray, n: int):
+        self.entropy, self.n = entropy, n
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self.n))]
+        j = i + self.n if i < 0 else i
+        if not 0 <= j < self.n:
+            raise IndexError(i)
+        return np.random.SeedSequence(self.entropy, spawn_key=(j,))
+
+
+def get_seed_sequence(rstate: np.random.Generator, nitems: int) -> SpawnedSeeds:
+    """dynesty's ``utils.get_seed_sequence`` (one seed per queued proposal), lazily.
+
+    dynesty spawns ``queue_size`` seeds per queue fill, ~0.3 ms for 20, ~230 times a fit; the
+    batched walk uses only the first. The same draw from ``rstate``, the same seeds.
+    """
+    return SpawnedSeeds(rstate.integers(0, 2**63 - 1, size=4), nitems)
+
+
+#: dynesty.sampler's module-level names that :func:`_dynesty_fast_paths` replaces
+FAST_PATHS = {
+    "progress_integration": progress_integration,
+    "get_seed_sequence": get_seed_sequence,
+}
+
+
+@contextlib.contextmanager
+def _dynesty_fast_paths():
+    """dynesty's sampler uses :data:`FAST_PATHS` (the same numbers, cheaper) while the block runs.
+
+    Each only where dynesty.sampler still calls its utils' function of that name (dynesty 3.x);
+    otherwise dynesty's own code runs unchanged. dynesty's functions are put back after.
+    """
+    swapped = [
+        name
+        for name in FAST_PATHS
+        if getattr(dynesty.sampler, name, None) is getattr(dynesty.utils, name, object())
+    ]
+    for name in swapped:
+        setattr(dynesty.sampler, name, FAST_PATHS[name])
     try:
         yield
     finally:
-        if ours:
-            dynesty.sampler.progress_integration = dynesty.utils.progress_integration
+        for name in swapped:
+            setattr(dynesty.sampler, name, getattr(dynesty.utils, name))
 
 
 class _InProcessPool:
@@ -329,7 +369,7 @@ def run_nested(
     t0 = time.process_time()
     kwargs = _sampler_kwargs(spec, loglike, prior_transform)
     resumed = resume and ckpt is not None and Path(ckpt).exists()
-    with warnings.catch_warnings(), _scalar_progress_integration():
+    with warnings.catch_warnings(), _dynesty_fast_paths():
         warnings.simplefilter("ignore", RuntimeWarning)
         common = {
             "maxcall": maxcall,

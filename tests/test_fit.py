@@ -417,14 +417,21 @@ def test_dynamic_posterior_batches_keep_evidence():
     assert 1.0 / np.sum(w**2) > 1.5 * 150
 
 
-def test_scalar_progress_integration_equals_dynestys_and_is_installed_only_during_a_run():
+def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run():
     """bayeswl's scalar ln w, ln Z, H update against dynesty's own (logsumexp) function, at
-    nlive 20-2000 shrinkage steps and values from a real run's range; dynesty still calls the
-    function by that name (else the patch would silently do nothing) and gets its own back."""
+    nlive 20-2000 shrinkage steps and values from a real run's range; its lazy seed spawn
+    against dynesty's eager one (the same seeds, the same state of the generator after);
+    dynesty still calls both by those names (else the patch would silently do nothing) and
+    gets its own back."""
     import dynesty.sampler
     import dynesty.utils
 
-    from bayeswl.sampling import _scalar_progress_integration, progress_integration
+    from bayeswl.sampling import (
+        FAST_PATHS,
+        _dynesty_fast_paths,
+        get_seed_sequence,
+        progress_integration,
+    )
 
     rng = np.random.default_rng(3)
     for _ in range(500):
@@ -437,7 +444,20 @@ def test_scalar_progress_integration_equals_dynestys_and_is_installed_only_durin
         ours = progress_integration(*args)
         theirs = dynesty.utils.progress_integration(*args)
         assert ours == pytest.approx(theirs, rel=1e-12, abs=1e-9)
-    assert dynesty.sampler.progress_integration is dynesty.utils.progress_integration
-    with _scalar_progress_integration():
+    for n in (1, 2, 20, 37):
+        r1, r2 = np.random.default_rng(n), np.random.default_rng(n)
+        theirs, ours = dynesty.utils.get_seed_sequence(r1, n), get_seed_sequence(r2, n)
+        assert len(ours) == n and r1.integers(2**62) == r2.integers(2**62)
+        for i in [*range(n), -1]:
+            np.testing.assert_array_equal(ours[i].generate_state(8), theirs[i].generate_state(8))
+        assert [a.spawn_key for a in ours] == [b.spawn_key for b in theirs]
+        assert [a.spawn_key for a in ours[1:3]] == [b.spawn_key for b in theirs[1:3]]
+        with pytest.raises(IndexError):
+            ours[n]
+    for name in FAST_PATHS:
+        assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
+    with _dynesty_fast_paths():
         assert dynesty.sampler.progress_integration is progress_integration
-    assert dynesty.sampler.progress_integration is dynesty.utils.progress_integration
+        assert dynesty.sampler.get_seed_sequence is get_seed_sequence
+    for name in FAST_PATHS:
+        assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
