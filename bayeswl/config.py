@@ -369,7 +369,7 @@ class SamplerSpec(_Strict):
     nlive: int = Field(200, ge=10, le=100_000)
     bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
     sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
-    walks: int | None = Field(40, ge=1)
+    walks: int | None = Field(25, ge=1)
     slices: int | None = Field(None, ge=1)
     queue_size: int = Field(20, ge=1, description="rwalk chains advanced together, batched")
     facc: float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")

@@ -36,7 +36,7 @@ sampler:
   nlive: 200
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 40             # steps per new live point; 10 left widths ~10% too narrow
+  walks: 80             # steps per new live point; fewer under-cover in 12 dimensions (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 20        # walks advanced together, one batched likelihood call per step
   dlogz: 0.1            # settings measured in docs/performance.md

@@ -31,7 +31,7 @@ sampler:
   nlive: 200
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 40             # steps per new live point; 10 left widths ~10% too narrow
+  walks: 25             # steps per new live point; as calibrated as 40 (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 20        # walks advanced together, one batched likelihood call per step
   dlogz: 0.1            # settings measured in docs/performance.md
