@@ -7,8 +7,8 @@ same truth and catalogue in both) that differ in the sampler only, each with one
 are paired by catalogue (configuration, mass, realisation), not by model name: a copy of a model
 under another name gets another sampler seed on the same catalogues, so comparing a setting with
 itself under two names measures the run-to-run noise of the sampler that any two runs share.
-For every catalogue fitted in both
-and every parameter it compares the posteriors: the ratio of posterior σ (B / A) and the shift
+For every catalogue fitted in both and every parameter it compares the posteriors (the result
+files' ``estimates/mean`` and ``estimates/std``): the ratio of posterior σ (B / A) and the shift
 of the posterior mean in A's σ. Averaged over tasks, these measure a setting's bias far more
 sharply than coverage does: with ~8% sampling noise in one fit's σ, 200 paired fits resolve a
 width change of ~0.6%, where the 68% coverage of 200 fits moves by only 0.015 (its error 0.033)
@@ -25,22 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from bayeswl.batch.store import RunStore
+from bayeswl.batch.tasks import catalogue_key_of
 from bayeswl.results import load_result
-
-
-def _moments(res) -> tuple[np.ndarray, np.ndarray]:
-    w = res.weights()
-    x = res.samples["params"]
-    mean = w @ x
-    return mean, np.sqrt(w @ (x - mean) ** 2)
 
 
 def _by_catalogue(store: RunStore, where: Path) -> dict[str, str]:
     """Finished task keys (config/mass/model/rNNNN) by their catalogue (the key less the model)."""
     out: dict[str, str] = {}
     for key in store.done_keys():
-        parts = key.split("/")
-        cat = "/".join(parts[:-2] + parts[-1:])
+        cat = catalogue_key_of(key)
         if cat in out:
             raise SystemExit(f"{where}: more than one model fits catalogue {cat}; pair one model")
         out[cat] = key
@@ -59,7 +52,8 @@ def paired(dir_a: Path, dir_b: Path) -> dict:
     for c in cats:
         ra, rb = load_result(a.result_path(ka[c])), load_result(b.result_path(kb[c]))
         names = ra.param_names
-        (ma, sa), (mb, sb) = _moments(ra), _moments(rb)
+        ma, sa = ra.estimates["mean"], ra.estimates["std"]
+        mb, sb = rb.estimates["mean"], rb.estimates["std"]
         ratio.append(sb / sa)
         shift.append((mb - ma) / sa)
         calls["a"].append(int(ra.attrs["ncall"]))

@@ -12,7 +12,7 @@ import pytest
 from bayeswl.batch.driver import run_batch
 from bayeswl.batch.runspec import load_run
 from bayeswl.batch.store import RunStore
-from bayeswl.batch.tasks import make_tasks
+from bayeswl.batch.tasks import catalogue_key_of, make_tasks
 from bayeswl.errors import BayeswlInputError
 from bayeswl.results import load_result
 
@@ -71,6 +71,9 @@ def test_task_grid_and_seeds(tiny_run):
     by_key = {t.key: t for t in tasks}
     for t in small:
         assert by_key[t.key] == t
+    # a task key maps back to its catalogue's key (the key less the model)
+    for t in tasks:
+        assert catalogue_key_of(t.key) == t.catalogue_key
 
 
 def test_two_workers_equal_serial(tiny_run, serial_dir, tmp_path):

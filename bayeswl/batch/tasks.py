@@ -64,6 +64,12 @@ class Task:
         return f"{self.config}/{mass_label(self.mass)}/r{self.realisation:04d}"
 
 
+def catalogue_key_of(key: str) -> str:
+    """The catalogue key of a task key: ``config/mass/model/rNNNN`` less its model."""
+    config_mass, _model, realisation = key.rsplit("/", 2)
+    return f"{config_mass}/{realisation}"
+
+
 def field_seed(run_seed: int, config: str, mass: float) -> int:
     ss = np.random.SeedSequence([run_seed, _crc(config), _crc(mass_label(mass))])
     return int(ss.generate_state(1, dtype=np.uint32)[0])
