@@ -29,10 +29,10 @@ likelihood:
   exclude_members: false
 sampler:
   method: static
-  nlive: 200
+  nlive: 500            # 200 truncates the long tails of its 10-D posterior (docs/calibration.md)
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 25             # steps per new live point; as calibrated as 40 (docs/calibration.md)
+  walks: 25             # steps per new live point (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 20        # walks advanced together, one batched likelihood call per step
   dlogz: 0.1            # settings measured in docs/performance.md

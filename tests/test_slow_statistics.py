@@ -100,3 +100,26 @@ def test_simulation_based_calibration(sbc_study):
         assert s["ks_uniform_p"] > 1e-3, (name, s)
         for level in ("coverage_50", "coverage_68", "coverage_95"):
             assert abs(s[level]["pull"]) < 3, (name, level, s[level])
+
+
+@pytest.mark.parametrize(
+    "run_file", ["sbc_nfw_main_sub.yaml", "sbc_enfw_main_sub.yaml", "sbc_nfw_main_two_subs.yaml"]
+)
+def test_likelihood_is_the_simulators_density(run_file):
+    """Sampler-free: the posterior of each one-dimensional-prior parameter with all others at
+    their (prior-drawn) truths, on a grid, ranks the truth uniformly (KS p > 0.001) and its
+    50/68/95% intervals cover within 3 binomial σ, over 40 realisations of the calibration run
+    (most of them strong-lensing clusters): the likelihood is the density the simulator draws
+    the shapes from, in every profile of the three models."""
+    import sys
+
+    from bayeswl.analysis.calibration import sbc_summary
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from sbc_diagnostics import conditional_pits
+
+    for name, p in conditional_pits(str(REPO / "runs" / run_file), 40).items():
+        s = sbc_summary(p)
+        assert s["ks_uniform_p"] > 1e-3, (run_file, name, s)
+        for level in ("coverage_50", "coverage_68", "coverage_95"):
+            assert abs(s[level]["pull"]) < 3, (run_file, name, level, s[level])

@@ -1,0 +1,188 @@
+"""Why does a simulation-based calibration fail? Two checks that take the nested sampler out.
+
+    .venv/bin/python benchmarks/sbc_diagnostics.py conditional RUN [--realisations N] [--params P,Q]
+    .venv/bin/python benchmarks/sbc_diagnostics.py mcmc RUN DIR [--steps 4000]
+
+``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
+from the model's prior) it computes the posterior of one parameter with every other parameter at
+its truth, on a grid in that parameter's unit-cube coordinate (refined once about the posterior
+mass), and prints the coverage of its central 50/68/95% intervals and the KS p of the truths'
+ranks. The conditional posterior is calibrated for the conditional prior whatever the other
+parameters are, so a failure here means the likelihood is not the density the simulator draws
+from (or the prior not the truths' distribution); a pass with a failing SBC points at the
+posterior computation. Only parameters with a one-dimensional prior can be conditioned on this
+way (not a circle's x or y).
+
+``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
+ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
+started from 64 draws of the fit's own weighted samples, and prints, per parameter, the
+coverage of the nested-sampling posterior and of the MCMC one side by side, the median and 10%
+quantile of σ_NS/σ_MCMC, and a mixing check (the two halves of the chain, difference of means in
+σ). The chain starts in the nested sampler's answer, so it corrects a posterior that is too
+narrow or displaced within its mode, not modes the nested sampler never found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fit_settings import stretch_mcmc  # noqa: E402
+
+from bayeswl.analysis.calibration import sbc_summary  # noqa: E402
+from bayeswl.batch.runspec import load_run  # noqa: E402
+from bayeswl.batch.store import RunStore  # noqa: E402
+from bayeswl.batch.tasks import make_tasks, pin_threads, task_payload  # noqa: E402
+from bayeswl.config import field_from_dict  # noqa: E402
+from bayeswl.fit import truth_vector  # noqa: E402
+from bayeswl.likelihood import PriorTransform, build_likelihood  # noqa: E402
+from bayeswl.model import ModelSpace  # noqa: E402
+from bayeswl.priors import Circle, Fixed  # noqa: E402
+from bayeswl.results import load_result  # noqa: E402
+from bayeswl.simulate import simulate  # noqa: E402
+
+GRID = 4001
+
+
+def task_problem(run_path: str, realisation: int):
+    """The task of one realisation (the run's first configuration and model): its space,
+    likelihood, truth vector and key."""
+    run = load_run(run_path)
+    task = next(t for t in make_tasks(run) if t.realisation == realisation)
+    payload = task_payload(run, task)
+    table = simulate(field_from_dict(payload["field"], source=run_path), realisation)
+    space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
+    like = build_likelihood(space, table)
+    return space, like, truth_vector(space.names, table.meta["truth"]), task.key
+
+
+def coverage_line(name: str, pits: np.ndarray) -> str:
+    """Coverage at 50/68/95% with the pull in binomial σ, and the KS p of the ranks."""
+    s = sbc_summary(pits)
+    cells = [f"{s[f'coverage_{lv}']['fraction']:.3f} ({s[f'coverage_{lv}']['pull']:+.1f})"
+             for lv in (50, 68, 95)]  # fmt: skip
+    return f"{name:18s} " + "  ".join(cells) + f"  KS p {s['ks_uniform_p']:.3f}"
+
+
+def _conditional_pit(space, like, truth: np.ndarray, j: int) -> float:
+    """Rank of the truth in p(θ_j | data, θ_-j = truth), on a grid in the unit-cube coordinate
+    of θ_j (prior density 1 there), refined once to where the mass is."""
+    lo, hi = 0.0, 1.0
+    for _ in range(2):
+        u = np.linspace(lo, hi, GRID)[1:-1] if lo == 0.0 else np.linspace(lo, hi, GRID)
+        cube = np.full((u.size, space.ndim), 0.5)
+        cube[:, j] = u
+        theta = np.repeat(truth[None], u.size, axis=0)
+        theta[:, j] = space.transform(cube)[:, j]
+        logl = like.batch(theta)
+        w = np.exp(logl - logl.max())
+        w /= w.sum()
+        c = np.cumsum(w)
+        i0 = max(int(np.searchsorted(c, 1e-12)) - 2, 0)
+        i1 = min(int(np.searchsorted(c, 1 - 1e-12)) + 2, u.size - 1)
+        lo, hi = u[i0], u[i1]
+    return float(np.sum(w[theta[:, j] < truth[j]]))
+
+
+def conditional_pits(
+    run_path: str, realisations: int | None = None, params: list[str] | None = None
+) -> dict[str, np.ndarray]:
+    """Conditional-posterior ranks of the truth, per parameter with a one-dimensional prior
+    (all of them unless ``params``), over the first ``realisations`` of a calibration run."""
+    n = realisations or load_run(run_path).realisations
+    space, *_ = task_problem(run_path, 0)
+    one_d = [f"{h.name}.{p}" for h in space.config.halos for p, prior in h.priors.items()
+             if not isinstance(prior, Circle | Fixed)]  # fmt: skip
+    names = params or [p for p in space.names if p in one_d]
+    bad = [p for p in names if p not in one_d]
+    if bad:
+        raise SystemExit(f"{run_path}: no one-dimensional prior for {', '.join(bad)}")
+    pits: dict[str, list[float]] = {p: [] for p in names}
+    for k in range(n):
+        sp, like, truth, _ = task_problem(run_path, k)
+        for p in names:
+            pits[p].append(_conditional_pit(sp, like, truth, sp.names.index(p)))
+    return {p: np.array(v) for p, v in pits.items()}
+
+
+def conditional(run_path: str, realisations: int | None, params: list[str] | None) -> None:
+    pits = conditional_pits(run_path, realisations, params)
+    n = len(next(iter(pits.values())))
+    print(f"== {run_path}: conditional posteriors of {n} realisations; 50/68/95% (pull), KS p")
+    for p, v in pits.items():
+        print(coverage_line(p, v))
+
+
+def _mcmc_one(job: tuple[str, str, int, int]):
+    run_path, out_dir, k, steps = job
+    pin_threads()
+    space, like, truth, key = task_problem(run_path, k)
+    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    transform = PriorTransform(space)
+
+    def logp(u):
+        out = np.full(len(u), -np.inf)
+        ok = np.all((u > 0) & (u < 1), axis=1)
+        if ok.any():
+            out[ok] = like.batch(transform.batch(u[ok]))
+        return out
+
+    rng = np.random.default_rng(1000 + k)
+    w = res.weights()
+    start = res.samples["u"][rng.choice(len(w), 64, p=w)]
+    chain = stretch_mcmc(logp, start, steps, rng)[steps // 5 :]
+    draws = transform.batch(chain.reshape(-1, chain.shape[-1]))
+    half = len(draws) // 2
+    sd_mc = draws.std(0)
+    x = res.samples["params"]
+    return {
+        "pit_ns": np.array([np.sum(w[x[:, j] < truth[j]]) for j in range(x.shape[1])]),
+        "pit_mc": (draws < truth[None]).mean(0),
+        "sd_ratio": res.estimates["std"] / sd_mc,
+        "mix": np.abs(draws[:half].mean(0) - draws[half:].mean(0)) / sd_mc,
+        "names": res.param_names,
+    }
+
+
+def mcmc(run_path: str, out_dir: str, steps: int) -> None:
+    run = load_run(run_path)
+    done = set(RunStore(Path(out_dir)).done_keys())
+    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    with ProcessPoolExecutor(2) as ex:
+        rows = list(ex.map(_mcmc_one, [(run_path, out_dir, k, steps) for k in reals]))
+    names = rows[0]["names"]
+    stack = {f: np.array([r[f] for r in rows]) for f in ("pit_ns", "pit_mc", "sd_ratio", "mix")}
+    print(f"== {out_dir}: {len(rows)} fits, MCMC 64 x {steps}; 50/68/95% (pull), KS p")
+    for j, p in enumerate(names):
+        print(coverage_line(f"{p} NS", stack["pit_ns"][:, j]))
+        print(coverage_line(f"{p} MCMC", stack["pit_mc"][:, j]) +
+              f"  σ_NS/σ_MCMC median {np.median(stack['sd_ratio'][:, j]):.3f}, 10% "
+              f"{np.quantile(stack['sd_ratio'][:, j], 0.1):.3f}; halves differ "
+              f"{np.median(stack['mix'][:, j]):.2f}σ")  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("conditional")
+    c.add_argument("run")
+    c.add_argument("--realisations", type=int)
+    c.add_argument("--params", type=lambda s: s.split(","))
+    m = sub.add_parser("mcmc")
+    m.add_argument("run")
+    m.add_argument("dir")
+    m.add_argument("--steps", type=int, default=4000)
+    a = ap.parse_args()
+    if a.cmd == "conditional":
+        conditional(a.run, a.realisations, a.params)
+    else:
+        mcmc(a.run, a.dir, a.steps)
+
+
+if __name__ == "__main__":
+    main()
