@@ -103,14 +103,20 @@ def test_simulation_based_calibration(sbc_study):
 
 
 @pytest.mark.parametrize(
-    "run_file", ["sbc_nfw_main_sub.yaml", "sbc_enfw_main_sub.yaml", "sbc_nfw_main_two_subs.yaml"]
+    "run_file",
+    [
+        "sbc_nfw_main_sub.yaml",
+        "sbc_enfw_main_sub.yaml",
+        "sbc_nfw_main_two_subs.yaml",
+        "sbc_sie_main_sub.yaml",
+    ],
 )
 def test_likelihood_is_the_simulators_density(run_file):
     """Sampler-free: the posterior of each one-dimensional-prior parameter with all others at
     their (prior-drawn) truths, on a grid, ranks the truth uniformly (KS p > 0.001) and its
     50/68/95% intervals cover within 3 binomial σ, over 40 realisations of the calibration run
     (most of them strong-lensing clusters): the likelihood is the density the simulator draws
-    the shapes from, in every profile of the three models."""
+    the shapes from, for the NFW, PE-NFW, SIE and SIS profiles of the four models."""
     import sys
 
     from bayeswl.analysis.calibration import sbc_summary
