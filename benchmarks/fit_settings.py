@@ -95,8 +95,9 @@ def stretch_mcmc(logp, start: np.ndarray, nsteps: int, rng: np.random.Generator)
     return chain
 
 
-def mcmc_reference(space, like, transform, run, idx, nsteps: int, seed: int = 7):
-    """Posterior mean and σ of the positions from :func:`stretch_mcmc`, with batch-mean errors."""
+def unit_cube_logp(like, transform):
+    """ln posterior on the unit cube (K, D) → (K,): ln L of the transformed points inside it
+    (the prior is uniform there), −∞ outside; the target of :func:`stretch_mcmc`."""
 
     def logp(u):
         out = np.full(len(u), -np.inf)
@@ -105,6 +106,12 @@ def mcmc_reference(space, like, transform, run, idx, nsteps: int, seed: int = 7)
             out[ok] = like.batch(transform.batch(u[ok]))
         return out
 
+    return logp
+
+
+def mcmc_reference(space, like, transform, run, idx, nsteps: int, seed: int = 7):
+    """Posterior mean and σ of the positions from :func:`stretch_mcmc`, with batch-mean errors."""
+    logp = unit_cube_logp(like, transform)
     rng = np.random.default_rng(seed)
     start = run.samples_u[rng.choice(len(run.logwt), 64, p=run.weights())]
     t0 = time.process_time()

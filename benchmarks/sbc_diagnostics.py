@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fit_settings import stretch_mcmc  # noqa: E402
+from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
 
-from bayeswl.analysis.calibration import sbc_summary  # noqa: E402
-from bayeswl.batch.runspec import load_run  # noqa: E402
+from bayeswl.analysis.calibration import pit, sbc_summary  # noqa: E402
+from bayeswl.batch.runspec import RunSpec, load_run  # noqa: E402
 from bayeswl.batch.store import RunStore  # noqa: E402
 from bayeswl.batch.tasks import make_tasks, pin_threads, task_payload  # noqa: E402
 from bayeswl.config import field_from_dict  # noqa: E402
@@ -49,13 +49,12 @@ from bayeswl.simulate import simulate  # noqa: E402
 GRID = 4001
 
 
-def task_problem(run_path: str, realisation: int):
+def task_problem(run: RunSpec, realisation: int):
     """The task of one realisation (the run's first configuration and model): its space,
     likelihood, truth vector and key."""
-    run = load_run(run_path)
     task = next(t for t in make_tasks(run) if t.realisation == realisation)
     payload = task_payload(run, task)
-    table = simulate(field_from_dict(payload["field"], source=run_path), realisation)
+    table = simulate(field_from_dict(payload["field"], source=run.source), realisation)
     space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
     like = build_likelihood(space, table)
     return space, like, truth_vector(space.names, table.meta["truth"]), task.key
@@ -94,8 +93,9 @@ def conditional_pits(
 ) -> dict[str, np.ndarray]:
     """Conditional-posterior ranks of the truth, per parameter with a one-dimensional prior
     (all of them unless ``params``), over the first ``realisations`` of a calibration run."""
-    n = realisations or load_run(run_path).realisations
-    space, *_ = task_problem(run_path, 0)
+    run = load_run(run_path)
+    n = realisations or run.realisations
+    space = ModelSpace(run.model_config(make_tasks(run)[0].model, {}))
     one_d = [f"{h.name}.{p}" for h in space.config.halos for p, prior in h.priors.items()
              if not isinstance(prior, Circle | Fixed)]  # fmt: skip
     names = params or [p for p in space.names if p in one_d]
@@ -104,7 +104,7 @@ def conditional_pits(
         raise SystemExit(f"{run_path}: no one-dimensional prior for {', '.join(bad)}")
     pits: dict[str, list[float]] = {p: [] for p in names}
     for k in range(n):
-        sp, like, truth, _ = task_problem(run_path, k)
+        sp, like, truth, _ = task_problem(run, k)
         for p in names:
             pits[p].append(_conditional_pit(sp, like, truth, sp.names.index(p)))
     return {p: np.array(v) for p, v in pits.items()}
@@ -121,17 +121,10 @@ def conditional(run_path: str, realisations: int | None, params: list[str] | Non
 def _mcmc_one(job: tuple[str, str, int, int]):
     run_path, out_dir, k, steps = job
     pin_threads()
-    space, like, truth, key = task_problem(run_path, k)
+    space, like, truth, key = task_problem(load_run(run_path), k)
     res = load_result(RunStore(Path(out_dir)).result_path(key))
     transform = PriorTransform(space)
-
-    def logp(u):
-        out = np.full(len(u), -np.inf)
-        ok = np.all((u > 0) & (u < 1), axis=1)
-        if ok.any():
-            out[ok] = like.batch(transform.batch(u[ok]))
-        return out
-
+    logp = unit_cube_logp(like, transform)
     rng = np.random.default_rng(1000 + k)
     w = res.weights()
     start = res.samples["u"][rng.choice(len(w), 64, p=w)]
@@ -139,10 +132,9 @@ def _mcmc_one(job: tuple[str, str, int, int]):
     draws = transform.batch(chain.reshape(-1, chain.shape[-1]))
     half = len(draws) // 2
     sd_mc = draws.std(0)
-    x = res.samples["params"]
     return {
-        "pit_ns": np.array([np.sum(w[x[:, j] < truth[j]]) for j in range(x.shape[1])]),
-        "pit_mc": (draws < truth[None]).mean(0),
+        "pit_ns": pit(res.samples["params"], w, truth),
+        "pit_mc": pit(draws, np.full(len(draws), 1.0 / len(draws)), truth),
         "sd_ratio": res.estimates["std"] / sd_mc,
         "mix": np.abs(draws[:half].mean(0) - draws[half:].mean(0)) / sd_mc,
         "names": res.param_names,
