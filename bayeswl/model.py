@@ -16,7 +16,7 @@ from .config import MACCIO08, ModelConfig
 from .cosmology import LensGeometry, make_cosmology
 from .errors import BayeswlInputError
 from .lensing import Halo
-from .priors import Circle, Fixed, Prior, Statement, Uniform, uniform_pair_probability
+from .priors import Circle, Fixed, Prior, Uniform, uniform_star_probability
 from .profiles import get_profile
 
 
@@ -161,20 +161,17 @@ class ModelSpace:
     def log_prior_volume(self, n_mc: int = 400_000, seed: int = 12345) -> tuple[float, float]:
         """ln V and its 1σ error: the prior mass where every statement holds.
 
-        Closed form for one statement between two uniform priors; otherwise Monte Carlo with
-        ``n_mc`` prior draws at a fixed seed (error from the binomial variance).
+        Exact (error 0) when the statements compare one parameter with others, each appearing
+        once, all with plain uniform priors (``main.m200 > sub1.m200``, ``main.m200 > sub2.m200``:
+        :func:`~bayeswl.priors.uniform_star_probability`); otherwise Monte Carlo with ``n_mc``
+        prior draws at a fixed seed (error from the binomial variance).
         """
         if not self.config.statements:
             return 0.0, 0.0
-        frac = None
-        if len(self.config.statements) == 1:
-            st: Statement = self.config.statements[0]
-            a, b = self.prior_of(st.left), self.prior_of(st.right)
-            if type(a) is Uniform and type(b) is Uniform and st.op in (">", ">="):
-                frac, err = uniform_pair_probability(a, b), 0.0
-            if type(a) is Uniform and type(b) is Uniform and st.op in ("<", "<="):
-                frac, err = uniform_pair_probability(b, a), 0.0
-        if frac is None:
+        star = self._uniform_star()
+        if star is not None:
+            frac, err = uniform_star_probability(*star), 0.0
+        else:
             rng = np.random.default_rng(seed)
             frac = float(self.allowed(self.transform(rng.uniform(size=(n_mc, self.ndim)))).mean())
             err = float(np.sqrt((1 - frac) / (frac * n_mc))) if frac > 0 else 0.0
@@ -185,6 +182,25 @@ class ModelSpace:
                 key="statements",
             )
         return float(np.log(frac)), err
+
+    def _uniform_star(self) -> tuple[Uniform, list[tuple[Uniform, bool]]] | None:
+        """The statements as (prior of A, [(prior of B_i, A > B_i?)]) when they all compare one
+        parameter A with distinct others B_i, every one a free parameter with a plain uniform
+        prior (so independent); None otherwise."""
+        statements = self.config.statements
+        shared = set.intersection(*({st.left, st.right} for st in statements))
+        for centre in sorted(shared):
+            others = [
+                (st.right, st.op in (">", ">="))
+                if st.left == centre
+                else (st.left, st.op in ("<", "<="))
+                for st in statements
+            ]
+            names = [centre] + [name for name, _ in others]
+            priors = [self.prior_of(name) for name in names]
+            if len(set(names)) == len(names) and all(type(p) is Uniform for p in priors):
+                return priors[0], [(p, g) for p, (_, g) in zip(priors[1:], others, strict=True)]
+        return None
 
     def check_truth(self, truth: dict[str, dict]) -> None:
         """Raise if a true value (from a simulated catalogue) lies outside its prior's support."""

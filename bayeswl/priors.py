@@ -7,14 +7,17 @@ vectorised: an array of unit-cube points of shape (K, d) maps to (K, d).
 
 Statements (``main.m200 > sub1.m200``) truncate the joint prior. The sampler sees ln L = −∞ where a
 statement fails, so the evidence it returns is ∫_allowed L π = V Z, V the prior mass of the allowed
-region; :meth:`Statement.log_prior_volume` (analytic where possible, else Monte Carlo) gives ln V,
-and the fit reports ln Z = ln Z_sampler − ln V, the evidence under the renormalised prior.
+region; :meth:`bayeswl.model.ModelSpace.log_prior_volume` (exact where possible, else Monte
+Carlo) gives ln V, and the fit reports ln Z = ln Z_sampler − ln V, the evidence under the
+renormalised prior.
 """
 
 from __future__ import annotations
 
+import itertools
 import operator
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -278,18 +281,21 @@ class Statement:
         return f"{self.left} {self.op} {self.right}"
 
 
-def uniform_pair_probability(a: Uniform, b: Uniform) -> float:
-    """P(A > B) for independent A ~ U(a.lo, a.hi), B ~ U(b.lo, b.hi), in closed form.
+def uniform_star_probability(a: Uniform, others: Sequence[tuple[Uniform, bool]]) -> float:
+    """The probability that A > B_i (flag True) or A < B_i (flag False) holds for every i, for
+    independent uniform A, B_1 … B_n (``>=`` and ``<=`` alike: ties have probability 0).
 
-    P(A > B) = E_B[1 − F_A(B)] = 1 − (1/(b.hi − b.lo)) ∫ F_A(t) dt over [b.lo, b.hi], where the
-    integral of the piecewise-linear CDF F_A is exact.
+    P = ∫ f_A(t) Π_i P_i(t) dt with P_i = F_Bi (A > B_i) or 1 − F_Bi (A < B_i). Between the ends
+    of the supports every F_Bi is linear, so the integrand is a polynomial of degree n there and
+    Gauss–Legendre with n//2 + 1 nodes per piece integrates it exactly (to rounding).
     """
-
-    def int_cdf(t: float) -> float:  # ∫_{-inf}^{t} F_A
-        if t <= a.lo:
-            return 0.0
-        if t <= a.hi:
-            return (t - a.lo) ** 2 / (2.0 * (a.hi - a.lo))
-        return (a.hi - a.lo) / 2.0 + (t - a.hi)
-
-    return 1.0 - (int_cdf(b.hi) - int_cdf(b.lo)) / (b.hi - b.lo)
+    edges = sorted({a.lo, a.hi, *(min(max(e, a.lo), a.hi) for b, _ in others for e in b.bounds)})
+    nodes, weights = np.polynomial.legendre.leggauss(len(others) // 2 + 1)
+    total = 0.0
+    for lo, hi in itertools.pairwise(edges):
+        t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * nodes
+        p = np.ones_like(t)
+        for b, greater in others:
+            p *= b.cdf(t) if greater else 1.0 - b.cdf(t)
+        total += 0.5 * (hi - lo) * float(weights @ p)
+    return total / (a.hi - a.lo)

@@ -17,7 +17,7 @@ from bayeswl.errors import BayeswlInputError
 from bayeswl.fit import corrected_evidence, fit_catalogue
 from bayeswl.likelihood import PriorTransform, build_likelihood
 from bayeswl.model import ModelSpace
-from bayeswl.priors import Circle, Uniform, uniform_pair_probability
+from bayeswl.priors import Circle, Uniform, uniform_star_probability
 from bayeswl.results import load_result
 from bayeswl.sampling import run_nested
 from bayeswl.simulate import simulate
@@ -83,18 +83,40 @@ def test_statement_prior_volume_is_analytic():
     # P(A > B): only A < 4.9e14 can lose; direct numerical integral as the independent check
     grid = np.linspace(b.lo, b.hi, 200001)
     p_num = np.trapezoid(1 - a.cdf(grid), grid) / (b.hi - b.lo)
-    assert uniform_pair_probability(a, b) == pytest.approx(p_num, rel=1e-8)
+    assert uniform_star_probability(a, [(b, True)]) == pytest.approx(p_num, rel=1e-8)
+    assert uniform_star_probability(b, [(a, False)]) == pytest.approx(p_num, rel=1e-8)
     space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
     log_v, err = space.log_prior_volume()
     assert err == 0 and log_v == pytest.approx(np.log(p_num), rel=1e-8)
-    # the Monte Carlo route (used for several statements) agrees within its error
+    # two statements on one mass (Fig. 6): P(A > B1 and A > B2) = E_A[F_B(A)²], exactly
     two = ModelSpace(load_model(REPO / "models/nfw_main_two_subs.yaml"))
     lv2, err2 = two.log_prior_volume()
-    frac = 1 - a.cdf(grid)  # P(A > B1 and A > B2) = E_A[F_B(A)²]
     ga = np.linspace(a.lo, a.hi, 400001)
     exact2 = np.trapezoid(b.cdf(ga) ** 2, ga) / (a.hi - a.lo)
-    assert abs(np.exp(lv2) - exact2) < 4 * err2 * np.exp(lv2) + 1e-12
-    assert frac.size  # grid used
+    assert err2 == 0 and np.exp(lv2) == pytest.approx(exact2, rel=1e-8)
+    # three i.i.d. uniforms: A the largest with probability 1/3; between A < B and A > C, 1/6
+    u = Uniform(0.0, 1.0)
+    assert uniform_star_probability(u, [(u, True), (u, True)]) == pytest.approx(1 / 3, abs=1e-14)
+    assert uniform_star_probability(u, [(u, False), (u, True)]) == pytest.approx(1 / 6, abs=1e-14)
+
+
+def test_statement_prior_volume_monte_carlo_fallback():
+    """a > b > c > d shares no parameter among its statements: Monte Carlo, within its error of
+    the analytic 1/4! (a > b > c is a star about b: exact, 1/3!)."""
+    halos = {
+        name: {"profile": "nfw", "x": "fixed(0)", "y": "fixed(0)", "m200": "uniform(1e14, 2e14)",
+               "c200": "fixed(4)"}
+        for name in "abcd"
+    }  # fmt: skip
+    chain = ["a.m200 > b.m200", "b.m200 > c.m200", "c.m200 > d.m200"]
+    four = ModelSpace(model_from_dict({"halos": halos, "statements": chain}))
+    log_v, err = four.log_prior_volume()
+    assert 0 < err < 0.02
+    assert abs(log_v - np.log(1 / 24)) < 4 * err
+    three = ModelSpace(model_from_dict({"halos": halos, "statements": chain[:2]}))
+    assert three.log_prior_volume() == (pytest.approx(np.log(1 / 6), abs=1e-14), 0.0)
+    star = model_from_dict({"halos": halos, "statements": ["b.m200 < a.m200", "a.m200 > c.m200"]})
+    assert ModelSpace(star).log_prior_volume() == (pytest.approx(np.log(1 / 3), abs=1e-14), 0.0)
 
 
 def test_circle_prior_is_uniform_in_disc_and_normalised():
