@@ -371,7 +371,7 @@ class SamplerSpec(_Strict):
     sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
     walks: int | None = Field(25, ge=1)
     slices: int | None = Field(None, ge=1)
-    queue_size: int = Field(20, ge=1, description="rwalk chains advanced together, batched")
+    queue_size: int = Field(40, ge=1, description="rwalk chains advanced together, batched")
     facc: float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")
     dlogz: float = Field(0.1, gt=0)
     nlive_batch: int | None = Field(None, ge=10, description="dynamic: live points per batch")
@@ -384,6 +384,9 @@ class SamplerSpec(_Strict):
     @model_validator(mode="after")
     def _queue_within_live_points(self):
         if self.queue_size > self.nlive:
+            if "queue_size" not in self.model_fields_set:  # the default follows a small nlive
+                object.__setattr__(self, "queue_size", self.nlive)
+                return self
             raise ValueError(f"queue_size {self.queue_size} exceeds nlive {self.nlive}")
         return self
 

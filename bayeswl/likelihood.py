@@ -46,8 +46,18 @@ FORMS = ("exact", "option7")
 #: Use the compiled kernels when every profile has one (tests switch it off for the reference).
 USE_COMPILED = HAVE_NUMBA
 
-#: Parameter points evaluated at once (memory ∝ chunk × N galaxies × 3 arrays).
-CHUNK = 32
+#: Parameter points evaluated at once at most: a whole walk queue (40 chains) in one call.
+CHUNK = 64
+#: ... and fewer for large catalogues: chunk × N galaxies ≤ this (each of the κ, γ₁, γ₂ arrays of
+#: a chunk then takes ≤ 16 MiB; the numpy path's temporaries several times that)
+CHUNK_ELEMENTS = 1 << 21
+
+
+def chunk_size(n_galaxies: int) -> int:
+    """Points per chunk for a catalogue of ``n_galaxies``: :data:`CHUNK`, or fewer so that a
+    chunk holds at most :data:`CHUNK_ELEMENTS` galaxy-points (at least one point)."""
+    return max(1, min(CHUNK, CHUNK_ELEMENTS // max(n_galaxies, 1)))
+
 
 _delens_c = njit(transform_components, inline=True)
 _det_c = njit(lensing_determinant, inline=True)
@@ -142,15 +152,16 @@ class ShearLikelihood:
             return self.shape_terms(kappa, gamma) + self.log_norm
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
-        """ln L for K points (K, D) → (K,), in chunks of :data:`CHUNK`."""
+        """ln L for K points (K, D) → (K,), in chunks of :func:`chunk_size` points."""
         theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=np.float64)
         out = np.empty(theta.shape[0])
-        for i in range(0, theta.shape[0], CHUNK):
-            t = theta[i : i + CHUNK]
+        step = chunk_size(self.x.size)
+        for i in range(0, theta.shape[0], step):
+            t = theta[i : i + step]
             vals = self.space.values(t)
             logl = self._chunk(t, vals)
             ok = self.space.allowed(t, values=vals) & np.isfinite(logl)
-            out[i : i + CHUNK] = np.where(ok, logl, -np.inf)
+            out[i : i + step] = np.where(ok, logl, -np.inf)
         return out
 
     def __call__(self, theta: np.ndarray) -> float:

@@ -31,7 +31,7 @@ sampler:
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
   walks: 25             # steps per new live point; as calibrated as 40 (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
-  queue_size: 20        # walks advanced together, one batched likelihood call per step
+  queue_size: 40        # walks advanced together, one batched likelihood call per step
   dlogz: 0.1            # settings measured in docs/performance.md
   seed: 1
   checkpoint_every: 60

@@ -76,6 +76,17 @@ def test_task_grid_and_seeds(tiny_run):
         assert catalogue_key_of(t.key) == t.catalogue_key
 
 
+def test_run_nlive_takes_a_queue_that_fits(tiny_run, tmp_path):
+    """`sampler: {nlive: 25}` over a model with queue_size 40 gives it a queue of 25 (as
+    --nlive does); a queue the run sets beyond nlive stays an error naming it."""
+    (md,) = load_run(tiny_run).models.values()
+    assert md["sampler"]["nlive"] == 25 and md["sampler"]["queue_size"] == 25
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TINY.replace("sampler: {nlive: 25}", "sampler: {nlive: 25, queue_size: 30}"))
+    with pytest.raises(BayeswlInputError, match="queue_size 30 exceeds nlive 25"):
+        load_run(bad)
+
+
 def test_two_workers_equal_serial(tiny_run, serial_dir, tmp_path):
     s = run_batch(load_run(tiny_run), tmp_path, workers=2, progress=False)
     assert s["done"] == 8

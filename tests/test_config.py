@@ -6,7 +6,7 @@ import sys
 import pytest
 import yaml
 
-from bayeswl.config import load_field, load_model
+from bayeswl.config import SamplerSpec, load_field, load_model
 from bayeswl.errors import BayeswlInputError
 
 from .conftest import REPO
@@ -79,7 +79,7 @@ def test_malformed_yaml(tmp_path):
         ("profile: nfw\n    x:", "profile: nfw2\n    x:", "halos.main.profile"),
         ("  - main.m200 > sub1.m200", "  - main.m200 > sub9.m200", "statements[0]"),
         ("nlive: 200", "nlive: lots", "sampler.nlive"),
-        ("queue_size: 20 ", "queue_size: 400 ", "sampler"),
+        ("queue_size: 40 ", "queue_size: 400 ", "sampler"),
         ("sample: rwalk", "sample: auto", "sampler.sample"),
         ("sigma_int: 0.3", "sigma_int: 0", "likelihood.sigma_int"),
         ("m200: uniform(0.5e13, 49e13)", "m200: uniform(-1e13, 49e13)", "halos.sub1.m200"),
@@ -92,6 +92,17 @@ def test_bad_model(tmp_path, old, new, key):
         load_model(p)
     msg = str(exc.value)
     assert "\n" not in msg and str(p) in msg and key in msg
+
+
+def test_default_queue_follows_a_small_live_set():
+    """Left out, the queue is 40 walks or the whole live set where that is smaller; set
+    explicitly beyond nlive, it is an error (a queue longer than the live set starts most walks
+    from stale points)."""
+    assert SamplerSpec().queue_size == 40
+    assert SamplerSpec(nlive=30).queue_size == 30
+    assert SamplerSpec(nlive=30, queue_size=10).queue_size == 10
+    with pytest.raises(ValueError, match="queue_size 35 exceeds nlive 30"):
+        SamplerSpec(nlive=30, queue_size=35)
 
 
 def test_shipped_models_load():

@@ -255,6 +255,25 @@ def _resolve(base: Path, p: str) -> Path:
     return q if q.is_absolute() else (base / q)
 
 
+def _fit_queue_to_live_set(md: dict, data: dict) -> None:
+    """A run that sets a model's nlive but not its queue_size gives it a queue that fits the
+    live set (as ``--nlive`` does, :func:`bayeswl.fit.sampler_settings`): ``queue_size`` =
+    min(the model's, nlive). A value that is not a number is left for the model's validation."""
+    overrides = data.get("model_overrides")
+    wanted = {
+        **((overrides.get("sampler") or {}) if isinstance(overrides, dict) else {}),
+        **(data.get("sampler") if isinstance(data.get("sampler"), dict) else {}),
+    }
+    sampler = md.get("sampler")
+    if not isinstance(sampler, dict) or "nlive" not in wanted or "queue_size" in wanted:
+        return
+    if "queue_size" in sampler:
+        try:
+            sampler["queue_size"] = min(int(sampler["queue_size"]), int(sampler["nlive"]))
+        except (TypeError, ValueError):
+            pass
+
+
 def load_run(path: str | Path) -> RunSpec:
     """Read and validate a run YAML; every model and every configuration is checked up front."""
     path = Path(path)
@@ -313,6 +332,7 @@ def load_run(path: str | Path) -> RunSpec:
         md = deep_merge(md, data.get("model_overrides") or {})
         if data.get("sampler"):
             md = deep_merge(md, {"sampler": data["sampler"]})
+        _fit_queue_to_live_set(md, data)
         name = str(md.get("name", mp.stem))
         safe_name(name, source=src, key=f"models[{i}].name")
         if name in models:
