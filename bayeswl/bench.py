@@ -147,7 +147,7 @@ def bench_likelihood(quick: bool) -> dict:
 def bench_models(quick: bool) -> dict:
     """Every shipped model fitted once to the baseline catalogue (its own sampler settings,
     seed 0): CPU-s per fit, µs per likelihood point, ratios to NFW + NFW."""
-    from .config import load_model
+    from .config import load_model, queue_for_live_set
     from .fit import sampler_settings
     from .likelihood import PriorTransform, build_likelihood
     from .model import ModelSpace
@@ -162,7 +162,7 @@ def bench_models(quick: bool) -> dict:
         settings = {**sampler_settings(model).model_dump(), "seed": 0}
         if quick:
             settings["nlive"] = max(50, settings["nlive"] // 4)
-            settings["queue_size"] = min(settings["queue_size"], settings["nlive"])
+            settings["queue_size"] = queue_for_live_set(settings["queue_size"], settings["nlive"])
         like.like.batch(space.transform(np.full((2, space.ndim), 0.5)))  # load the kernels
         c0 = time.process_time()
         run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)

@@ -364,6 +364,19 @@ class LikelihoodSpec(_Strict):
         return float(np.hypot(self.sigma_int, self.sigma_shape))
 
 
+def queue_for_live_set(queue_size: int, nlive: int) -> int:
+    """The walk queue of a sampler whose live set was set to ``nlive`` and its queue not: the
+    given queue, or a third of the live set where that is less (at least 1).
+
+    A queue's walks all start from the live set of its fill, and the threshold rises while the
+    queue is used up: a queue as long as the live set discards many of its points and lowers
+    ln Z (NFW + NFW at nlive 60, 6 seeds: −341.05 at a queue of 60 against −340.34 at 20); the
+    shipped models use a fifth (40 of 200). An explicit ``queue_size`` up to nlive is taken as
+    given.
+    """
+    return max(1, min(int(queue_size), int(nlive) // 3))
+
+
 class SamplerSpec(_Strict):
     method: Literal["static", "dynamic"] = "static"
     nlive: int = Field(200, ge=10, le=100_000)
@@ -383,10 +396,9 @@ class SamplerSpec(_Strict):
 
     @model_validator(mode="after")
     def _queue_within_live_points(self):
-        if self.queue_size > self.nlive:
-            if "queue_size" not in self.model_fields_set:  # the default follows a small nlive
-                object.__setattr__(self, "queue_size", self.nlive)
-                return self
+        if "queue_size" not in self.model_fields_set:  # the default follows a small nlive
+            object.__setattr__(self, "queue_size", queue_for_live_set(self.queue_size, self.nlive))
+        elif self.queue_size > self.nlive:
             raise ValueError(f"queue_size {self.queue_size} exceeds nlive {self.nlive}")
         return self
 

@@ -12,7 +12,7 @@ from astropy.table import Table
 
 from . import __version__
 from .catalogue import file_sha256
-from .config import ModelConfig, SamplerSpec, pydantic_validate
+from .config import ModelConfig, SamplerSpec, pydantic_validate, queue_for_live_set
 from .errors import BayeswlInputError
 from .estimators import estimates
 from .fileio import sha256_of, write_text_atomic
@@ -33,7 +33,7 @@ def sampler_settings(
         return model.sampler
     data = {**model.sampler.model_dump(), **updates}
     if "nlive" in updates:  # a smaller live set takes a queue that fits it
-        data["queue_size"] = min(data["queue_size"], int(nlive))
+        data["queue_size"] = queue_for_live_set(data["queue_size"], nlive)
     return pydantic_validate(SamplerSpec, data, source="command line", prefix="")
 
 

@@ -77,10 +77,10 @@ def test_task_grid_and_seeds(tiny_run):
 
 
 def test_run_nlive_takes_a_queue_that_fits(tiny_run, tmp_path):
-    """`sampler: {nlive: 25}` over a model with queue_size 40 gives it a queue of 25 (as
-    --nlive does); a queue the run sets beyond nlive stays an error naming it."""
+    """`sampler: {nlive: 25}` over a model with queue_size 40 gives it a queue of a third of
+    its live set, 8 (as --nlive does); a queue the run sets beyond nlive is an error naming it."""
     (md,) = load_run(tiny_run).models.values()
-    assert md["sampler"]["nlive"] == 25 and md["sampler"]["queue_size"] == 25
+    assert md["sampler"]["nlive"] == 25 and md["sampler"]["queue_size"] == 8
     bad = tmp_path / "bad.yaml"
     bad.write_text(TINY.replace("sampler: {nlive: 25}", "sampler: {nlive: 25, queue_size: 30}"))
     with pytest.raises(BayeswlInputError, match="queue_size 30 exceeds nlive 25"):

@@ -95,12 +95,12 @@ def test_bad_model(tmp_path, old, new, key):
 
 
 def test_default_queue_follows_a_small_live_set():
-    """Left out, the queue is 40 walks or the whole live set where that is smaller; set
-    explicitly beyond nlive, it is an error (a queue longer than the live set starts most walks
-    from stale points)."""
+    """Left out, the queue is 40 walks or a third of the live set where that is less; set
+    explicitly, any queue up to nlive is taken, beyond it an error."""
     assert SamplerSpec().queue_size == 40
-    assert SamplerSpec(nlive=30).queue_size == 30
-    assert SamplerSpec(nlive=30, queue_size=10).queue_size == 10
+    assert SamplerSpec(nlive=500).queue_size == 40
+    assert SamplerSpec(nlive=60).queue_size == 20
+    assert SamplerSpec(nlive=30, queue_size=30).queue_size == 30
     with pytest.raises(ValueError, match="queue_size 35 exceeds nlive 30"):
         SamplerSpec(nlive=30, queue_size=35)
 

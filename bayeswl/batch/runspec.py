@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..config import field_from_dict, model_from_dict, read_yaml
+from ..config import field_from_dict, model_from_dict, queue_for_live_set, read_yaml
 from ..errors import BayeswlInputError
 from ..model import ModelSpace
 from ..priors import Circle, Fixed, Gaussian, parse_prior
@@ -257,8 +257,8 @@ def _resolve(base: Path, p: str) -> Path:
 
 def _fit_queue_to_live_set(md: dict, data: dict) -> None:
     """A run that sets a model's nlive but not its queue_size gives it a queue that fits the
-    live set (as ``--nlive`` does, :func:`bayeswl.fit.sampler_settings`): ``queue_size`` =
-    min(the model's, nlive). A value that is not a number is left for the model's validation."""
+    live set, as ``--nlive`` does (:func:`bayeswl.config.queue_for_live_set`). A value that is
+    not a number is left for the model's validation."""
     overrides = data.get("model_overrides")
     wanted = {
         **((overrides.get("sampler") or {}) if isinstance(overrides, dict) else {}),
@@ -269,7 +269,7 @@ def _fit_queue_to_live_set(md: dict, data: dict) -> None:
         return
     if "queue_size" in sampler:
         try:
-            sampler["queue_size"] = min(int(sampler["queue_size"]), int(sampler["nlive"]))
+            sampler["queue_size"] = queue_for_live_set(sampler["queue_size"], sampler["nlive"])
         except (TypeError, ValueError):
             pass
 
