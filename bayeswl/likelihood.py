@@ -125,6 +125,7 @@ class ShearLikelihood:
         sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
         self._inv_s2 = 1.0 / sig**2
         self.log_norm = log_normalisation(self.sigma, self.e, self.form)
+        self._step = chunk_size(self.x.size)
 
     @property
     def n_components(self) -> int:
@@ -154,15 +155,20 @@ class ShearLikelihood:
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :func:`chunk_size` points."""
         theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=np.float64)
+        step = self._step
+        if theta.shape[0] <= step:  # one chunk (a walk step, a polish call): no copying out
+            return self._finite_allowed(theta)
         out = np.empty(theta.shape[0])
-        step = chunk_size(self.x.size)
         for i in range(0, theta.shape[0], step):
-            t = theta[i : i + step]
-            vals = self.space.values(t)
-            logl = self._chunk(t, vals)
-            ok = self.space.allowed(t, values=vals) & np.isfinite(logl)
-            out[i : i + step] = np.where(ok, logl, -np.inf)
+            out[i : i + step] = self._finite_allowed(theta[i : i + step])
         return out
+
+    def _finite_allowed(self, t: np.ndarray) -> np.ndarray:
+        """ln L of one chunk, −∞ where it is not finite or a statement fails."""
+        vals = self.space.values(t)
+        logl = self._chunk(t, vals)
+        ok = self.space.allowed(t, values=vals) & np.isfinite(logl)
+        return np.where(ok, logl, -np.inf)
 
     def __call__(self, theta: np.ndarray) -> float:
         return float(self.batch(np.asarray(theta)[None, :])[0])

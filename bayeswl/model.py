@@ -29,6 +29,14 @@ class _Block:
     targets: tuple[str, ...]
 
 
+def _columns(cols) -> slice | np.ndarray:
+    """Column indices as a slice where they are consecutive (a view, cheaper than a gather)."""
+    idx = np.fromiter(cols, dtype=int)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
 @dataclass
 class ModelSpace:
     config: ModelConfig
@@ -65,12 +73,14 @@ class ModelSpace:
         self._groups = [
             (
                 cls,
-                np.array([b.cols[0] for b in bs]),
+                _columns(b.cols[0] for b in bs),
                 [np.array(a) for a in zip(*(b.prior.args for b in bs), strict=True)],
             )
             for cls, bs in groups.items()
         ]
-        self._joint = [b for b in blocks if len(b.cols) > 1]
+        self._joint = [
+            (b.prior, slice(b.cols[0], b.cols[-1] + 1)) for b in blocks if len(b.cols) > 1
+        ]
         # what values() returns, precomputed: (name, column) of free parameters, (name, value)
         # of fixed ones, (name of c200, name of m200) of concentrations from the mass
         self._free = [
@@ -97,8 +107,8 @@ class ModelSpace:
         v = np.empty_like(u, dtype=float)
         for cls, cols, args in self._groups:
             v[:, cols] = cls.ppf(u[:, cols], *args)
-        for b in self._joint:
-            v[:, b.cols[0] : b.cols[-1] + 1] = b.prior.transform(u[:, b.cols[0] : b.cols[-1] + 1])
+        for prior, cols in self._joint:
+            v[:, cols] = prior.transform(u[:, cols])
         return v
 
     def log_prior(self, v: np.ndarray) -> np.ndarray:

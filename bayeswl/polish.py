@@ -71,7 +71,7 @@ def polish_maximum(
 
     def objective(z, u0):
         u = u0 + scale @ z
-        if np.any((u < 0.0) | (u > 1.0)):
+        if not (u.min() >= 0.0 and u.max() <= 1.0):  # outside the cube (or NaN)
             return _WORST
         v = loglike(transform(u[None, :]))[0]
         return -v if np.isfinite(v) else _WORST

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import dynesty
+import dynesty.bounding
 import dynesty.sampler
 import dynesty.utils
 import numpy as np
@@ -171,7 +172,8 @@ class BatchedRandomWalk(_SharesModel, RWalkSampler):
         ncall = np.zeros(q, dtype=int)
         for _ in range(walks):
             z = rng.standard_normal((q, nc))
-            r = rng.random(q) ** (1.0 / nc) / np.linalg.norm(z, axis=1)
+            # np.linalg.norm(z, axis=1) as numpy computes it, without its Python layer
+            r = rng.random(q) ** (1.0 / nc) / np.sqrt(np.add.reduce(z * z, axis=1))
             prop = u.copy()
             prop[:, :nc] += self.scale * np.einsum("qij,qj->qi", ax, z * r[:, None])
             if n > nc:
@@ -180,7 +182,7 @@ class BatchedRandomWalk(_SharesModel, RWalkSampler):
                 prop[:, periodic] = np.mod(prop[:, periodic], 1.0)
             inside = np.all((prop > 0.0) & (prop < 1.0), axis=1)
             ok = np.flatnonzero(inside)
-            vp = self.transform.batch(prop[ok])
+            vp = self.transform.batch(prop[ok] if ok.size < q else prop)
             lp = np.asarray(self.loglike.batch(vp), dtype=float)
             ncall[ok] += 1
             acc = lp > loglstar
@@ -261,6 +263,69 @@ def get_seed_sequence(rstate: np.random.Generator, nitems: int) -> SpawnedSeeds:
     return SpawnedSeeds(rstate.integers(0, 2**63 - 1, size=4), nitems)
 
 
+#: a start point whose ellipsoid distance² is within this of 1 is checked by dynesty itself
+#: (a batched einsum may round differently from dynesty's point-by-point one)
+_CONTAINS_MARGIN = 1e-9
+
+#: dynesty's own ``Sampler._fill_queue``, which :func:`fill_queue` wraps
+_DYNESTY_FILL_QUEUE = dynesty.sampler.Sampler._fill_queue
+
+
+def draw_starts(sampler, loglstar: float) -> list | None:
+    """The (start point, axes) pairs that dynesty's ``propose_live`` would return for the rest of
+    a proposal queue, drawn in one pass; None (``rstate`` untouched) where that does not apply.
+
+    dynesty draws each start point and then an ellipsoid of its multi-ellipsoid bound, one point
+    at a time (~30 µs each, ~5000 times a fit): ``rstate.choice`` of the live points above ln L*
+    (the same draw as ``integers`` into them, ~8 µs cheaper) and the cumulative ellipsoid
+    probabilities of ``bound.get_random_axes``, the same for every point of a queue. Here the
+    draws come in the same order from ``rstate``, so they are the same numbers; dynesty's check
+    that every start lies in the bound (which updates the bound when one does not) runs for the
+    queue at once. Where a start is outside or too near the edge, ``rstate`` is put back and
+    dynesty proposes the queue itself. Only for a :class:`~dynesty.bounding.MultiEllipsoid`.
+    """
+    bound = sampler.bound
+    if type(bound) is not dynesty.bounding.MultiEllipsoid or bound.need_centers:
+        return None
+    live = np.nonzero(sampler.live_logl > loglstar)[0]
+    need = sampler.queue_size - sampler.nqueue
+    if live.size == 0 or need <= 0:
+        return None
+    rstate = sampler.rstate
+    state = rstate.bit_generator.state
+    cum = np.cumsum(np.exp(bound.logvol_ells - bound.logvol))
+    picks, draws = np.empty(need, dtype=int), np.empty(need)
+    for k in range(need):
+        picks[k] = live[rstate.integers(live.size)]
+        draws[k] = rstate.random()
+    ells = np.minimum(np.searchsorted(cum, draws), cum.size - 1)
+    u = sampler.live_u[picks]
+    delt = u[:, None, : sampler.ncdim] - bound.ctrs[None, :, :]
+    d2 = np.einsum("kai,aij,kaj->ka", delt, bound.ams, delt)
+    if not np.all(np.min(d2, axis=1) < 1.0 - _CONTAINS_MARGIN):
+        rstate.bit_generator.state = state
+        return None
+    return [(u[k].copy(), bound.ells[e].axes) for k, e in enumerate(ells)]
+
+
+def fill_queue(self, loglstar):
+    """dynesty's ``Sampler._fill_queue`` with the start points of :func:`draw_starts`.
+
+    dynesty's method runs unchanged (its seeds, its call of the internal sampler); only its
+    ``propose_live`` hands out the starts drawn beforehand. Installed on dynesty's ``Sampler``
+    class while :func:`run_nested` runs (:func:`_dynesty_fast_paths`).
+    """
+    starts = draw_starts(self, loglstar)
+    if starts is None:
+        return _DYNESTY_FILL_QUEUE(self, loglstar)
+    pending = iter(starts)
+    self.propose_live = lambda *args: next(pending)
+    try:
+        return _DYNESTY_FILL_QUEUE(self, loglstar)
+    finally:
+        del self.propose_live
+
+
 #: dynesty.sampler's module-level names that :func:`_dynesty_fast_paths` replaces
 FAST_PATHS = {
     "progress_integration": progress_integration,
@@ -282,11 +347,17 @@ def _dynesty_fast_paths():
     ]
     for name in swapped:
         setattr(dynesty.sampler, name, FAST_PATHS[name])
+    sampler_class = dynesty.sampler.Sampler
+    fill = sampler_class._fill_queue is _DYNESTY_FILL_QUEUE
+    if fill:
+        sampler_class._fill_queue = fill_queue
     try:
         yield
     finally:
         for name in swapped:
             setattr(dynesty.sampler, name, getattr(dynesty.utils, name))
+        if fill:
+            sampler_class._fill_queue = _DYNESTY_FILL_QUEUE
 
 
 class _InProcessPool:

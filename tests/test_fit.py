@@ -483,3 +483,49 @@ def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run()
         assert dynesty.sampler.get_seed_sequence is get_seed_sequence
     for name in FAST_PATHS:
         assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
+
+
+def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
+    """The start points and ellipsoids of a proposal queue drawn in one pass
+    (:func:`bayeswl.sampling.draw_starts`) are the ones dynesty's ``propose_live`` draws point
+    by point: a two-peak fit (a multi-ellipsoid bound of several ellipsoids) gives the same run
+    to the bit with dynesty proposing every queue itself; a queue that falls back leaves the
+    generator where it was; dynesty's method is back after the run."""
+    import dynesty.sampler
+
+    import bayeswl.sampling as sampling
+
+    class TwoPeaks:
+        @staticmethod
+        def batch(v):
+            v = np.atleast_2d(v)
+            a = -0.5 * np.sum(((v - [3.0, 3.0]) / 0.3) ** 2, axis=1)
+            b = -0.5 * np.sum(((v - [8.0, 6.0]) / 0.3) ** 2, axis=1)
+            return np.logaddexp(a, b)
+
+    space = ModelSpace(_two_mass_model(False))
+    settings = {**SETTINGS, "nlive": 200, "queue_size": 20, "dlogz": 0.5, "bound": "multi"}
+    used, ells = [], []
+    draw = sampling.draw_starts
+
+    def counted(sampler, loglstar):
+        starts = draw(sampler, loglstar)
+        used.append(starts is not None)
+        if starts is not None:
+            ells.append(len(sampler.bound.ells))
+            # forcing the fallback after the draws leaves rstate as it was
+            before = sampler.rstate.bit_generator.state
+            monkeypatch.setattr(sampling, "_CONTAINS_MARGIN", 2.0)
+            assert draw(sampler, loglstar) is None
+            monkeypatch.setattr(sampling, "_CONTAINS_MARGIN", 1e-9)
+            assert sampler.rstate.bit_generator.state == before
+        return starts
+
+    monkeypatch.setattr(sampling, "draw_starts", counted)
+    fast = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
+    assert sum(used) > 10 and max(ells) >= 2
+    assert dynesty.sampler.Sampler._fill_queue is sampling._DYNESTY_FILL_QUEUE
+    monkeypatch.setattr(sampling, "draw_starts", lambda sampler, loglstar: None)
+    own = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
+    assert np.array_equal(fast.samples_u, own.samples_u) and np.array_equal(fast.logl, own.logl)
+    assert fast.ncall == own.ncall and fast.logz == own.logz

@@ -169,14 +169,19 @@ def test_chunks_change_no_value(catalogue, monkeypatch, compiled):
     """ln L of a point does not depend on the chunk it is evaluated in: 70 points in chunks of
     3 (a small galaxy-point budget) equal those points one at a time, to the bit."""
     space = _space("nfw_main_sub", "exact")
-    like = lk.build_likelihood(space, catalogue)
-    if not compiled:
-        like = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma)
+
+    def build():  # a likelihood fixes its chunk size when it is built
+        like = lk.build_likelihood(space, catalogue)
+        if compiled:
+            return like
+        return lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma)
+
+    like = build()
     theta = space.transform(np.random.default_rng(8).uniform(size=(70, space.ndim)))
     whole = like.batch(theta)  # one chunk of CHUNK = 64 and one of 6
     monkeypatch.setattr(lk, "CHUNK_ELEMENTS", 3 * like.x.size)
     assert lk.chunk_size(like.x.size) == 3 and lk.chunk_size(10 * lk.CHUNK_ELEMENTS) == 1
-    assert np.array_equal(like.batch(theta), whole)
+    assert np.array_equal(build().batch(theta), whole)
     assert np.array_equal(np.array([like(t) for t in theta]), whole)
 
 
