@@ -386,7 +386,9 @@ class SamplerSpec(_Strict):
     slices: int | None = Field(None, ge=1)
     queue_size: int = Field(40, ge=1, description="rwalk chains advanced together, batched")
     facc: float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")
-    dlogz: float = Field(0.1, gt=0)
+    dlogz: float = Field(
+        0.5, gt=0, description="stop when the live points could raise ln Z by less than this"
+    )
     nlive_batch: int | None = Field(None, ge=10, description="dynamic: live points per batch")
     maxbatch: int | None = Field(None, ge=0, description="dynamic: number of batches")
     pfrac: float = Field(0.8, ge=0, le=1, description="dynamic: posterior share of the weight")

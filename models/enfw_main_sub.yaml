@@ -35,6 +35,6 @@ sampler:
   walks: 25             # steps per new live point (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 40        # walks advanced together, one batched likelihood call per step
-  dlogz: 0.1            # settings measured in docs/performance.md
+  dlogz: 0.5            # stop when the live points could raise ln Z by < 0.5 (docs/calibration.md)
   seed: 1
   checkpoint_every: 60
