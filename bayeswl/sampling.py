@@ -373,8 +373,7 @@ class _InProcessPool:
 
 def _sampler_kwargs(spec: SamplerSpec, loglike=None, prior_transform=None) -> dict[str, Any]:
     kw: dict[str, Any] = {"bound": spec.bound, "sample": spec.sample}
-    # a queue longer than the live set would start most walks from stale live points
-    queue = min(spec.queue_size, spec.nlive)
+    queue = spec.queue_size  # SamplerSpec keeps it within the live set
     batched = (
         kw["sample"] == "rwalk"
         and queue > 1

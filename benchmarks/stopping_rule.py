@@ -2,8 +2,9 @@
 
     .venv/bin/python benchmarks/stopping_rule.py [--seeds N] [--dlogz 0.1 0.5 ...] [MODEL ...]
 
-Each shipped model (default: all six) is fitted to realisation 0 of ``runs/fields/baseline.yaml``
-at its shipped settings with every ``dlogz`` (the first is the reference), for seeds 0..N-1.
+Each shipped model (default: every one in ``models/``) is fitted to realisation 0 of
+``runs/fields/baseline.yaml`` at its shipped settings with every ``dlogz`` (the first is the
+reference), for seeds 0..N-1.
 The sampler's path does not depend on ``dlogz`` until it stops, so a run at a larger value is
 the first part of the reference run with the live points added where it stopped, and the
 differences printed are those of the stop alone: iterations and likelihood calls as ratios to
@@ -21,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bayeswl.config import load_field, load_model
+from bayeswl.estimators import estimates
 from bayeswl.fit import sampler_settings
 from bayeswl.likelihood import PriorTransform, build_likelihood
 from bayeswl.model import ModelSpace
@@ -28,19 +30,18 @@ from bayeswl.sampling import run_nested
 from bayeswl.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[1]
-MODELS = ("nfw_main_sub", "enfw_main_sub", "nfw_main", "sie_main_sub",
-          "nfw_main_sub_noisefree", "nfw_main_two_subs")  # fmt: skip
+MODELS = sorted(p.stem for p in (REPO / "models").glob("*.yaml"))
 
 
 def moments(run) -> tuple[np.ndarray, np.ndarray]:
-    w = run.weights()
-    mean = w @ run.samples
-    return mean, np.sqrt(w @ (run.samples - mean) ** 2)
+    """Posterior mean and σ per parameter, as the result files' estimates compute them."""
+    est = estimates(run.samples, run.logwt, run.logl, np.zeros(len(run.logl)))
+    return est["mean"], est["std"]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("models", nargs="*", default=list(MODELS))
+    ap.add_argument("models", nargs="*", default=MODELS)
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--dlogz", type=float, nargs="+", default=[0.1, 0.5])
     args = ap.parse_args()
