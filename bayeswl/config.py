@@ -377,6 +377,18 @@ def queue_for_live_set(queue_size: int, nlive: int) -> int:
     return max(1, min(int(queue_size), int(nlive) // 3))
 
 
+def fit_queue_to_live_set(sampler: dict, wanted: dict) -> None:
+    """Where the settings a user asked for (``wanted``) set nlive but not queue_size, the merged
+    ``sampler`` mapping's queue is fitted to the new live set (:func:`queue_for_live_set`), in
+    place. A value that is not a number is left for the spec's validation."""
+    if "nlive" not in wanted or "queue_size" in wanted or "queue_size" not in sampler:
+        return
+    try:
+        sampler["queue_size"] = queue_for_live_set(sampler["queue_size"], sampler["nlive"])
+    except (TypeError, ValueError):
+        pass
+
+
 class SamplerSpec(_Strict):
     method: Literal["static", "dynamic"] = "static"
     nlive: int = Field(200, ge=10, le=100_000)

@@ -8,6 +8,7 @@ import pytest
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
+from bayeswl.config import load_model
 from bayeswl.errors import BayeswlInputError
 from bayeswl.realdata.sky import (
     ColumnMap,
@@ -18,6 +19,7 @@ from bayeswl.realdata.sky import (
     sky_to_tangent,
     tangent_to_sky,
 )
+from bayeswl.shipped import shipped
 
 from .conftest import DATA, REPO
 
@@ -154,7 +156,41 @@ def test_cluster_file_generates_table1_priors():
     assert (circ.x0, circ.y0) == pytest.approx((px, py))
     assert 40 <= np.hypot(px, py) <= 70
     assert [str(s) for s in m.statements] == ["main.m200 > sub1.m200"]
-    assert m.sampler.nlive == 100
+    # the calibrated settings of the shipped NFW + NFW model, with the file's nlive 100 and a
+    # queue fitted to it (a third of the live set), as a run file's nlive would give
+    shipped_sampler = load_model(shipped("models/nfw_main_sub.yaml")).sampler
+    assert m.sampler == shipped_sampler.model_copy(update={"nlive": 100, "queue_size": 33,
+                                                           "seed": 0})  # fmt: skip
+
+
+def test_cluster_models_take_the_calibrated_sampler(tmp_path):
+    """A real cluster is fitted with the sampler that SBC calibrated for the shipped model with
+    as many halos (two sub-halos: 80 walks), not with a second set of defaults."""
+    from bayeswl.realdata.clusters import load_clusters
+
+    peak = "{ra: 150.0, dec: 2.0}"
+    sub = "{ra: 150.0, dec: 2.012}"
+    f = tmp_path / "c.yaml"
+    f.write_text(
+        "clusters:\n"
+        f"  - {{name: one, catalogue: x.fits, centre: {peak},\n"
+        f"      peaks: {{main: {peak}, sub1: {sub}}}}}\n"
+        f"  - {{name: two, catalogue: x.fits, centre: {peak},\n"
+        f"      peaks: {{main: {peak}, sub1: {sub}, sub2: {{ra: 150.0, dec: 1.988}}}}}}\n"
+        f"  - {{name: own, catalogue: x.fits, centre: {peak}, peaks: {{main: {peak}}},\n"
+        "      model: {sampler: {walks: 40, queue_size: 20}}}\n"
+    )
+    one, two, own = (c.model().sampler for c in load_clusters(f)[0])
+    for got, name in ((one, "nfw_main_sub"), (two, "nfw_main_two_subs")):
+        assert got == load_model(shipped(f"models/{name}.yaml")).sampler.model_copy(
+            update={"seed": 0}
+        )
+    assert (one.walks, two.walks) == (25, 80)
+    assert (own.walks, own.queue_size, own.nlive) == (40, 20, 200)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f.read_text().replace("walks: 40, queue_size: 20", "walks: -3"))
+    with pytest.raises(BayeswlInputError, match=r"bad\.yaml \[cluster own\]: sampler\.walks: .*-3"):
+        load_clusters(bad)
 
 
 def test_cluster_file_errors(tmp_path):

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..config import field_from_dict, model_from_dict, queue_for_live_set, read_yaml
+from ..config import field_from_dict, fit_queue_to_live_set, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
 from ..model import ModelSpace
 from ..priors import Circle, Fixed, Gaussian, parse_prior
@@ -257,21 +257,14 @@ def _resolve(base: Path, p: str) -> Path:
 
 def _fit_queue_to_live_set(md: dict, data: dict) -> None:
     """A run that sets a model's nlive but not its queue_size gives it a queue that fits the
-    live set, as ``--nlive`` does (:func:`bayeswl.config.queue_for_live_set`). A value that is
-    not a number is left for the model's validation."""
+    live set, as ``--nlive`` does (:func:`bayeswl.config.fit_queue_to_live_set`)."""
     overrides = data.get("model_overrides")
     wanted = {
         **((overrides.get("sampler") or {}) if isinstance(overrides, dict) else {}),
         **(data.get("sampler") if isinstance(data.get("sampler"), dict) else {}),
     }
-    sampler = md.get("sampler")
-    if not isinstance(sampler, dict) or "nlive" not in wanted or "queue_size" in wanted:
-        return
-    if "queue_size" in sampler:
-        try:
-            sampler["queue_size"] = queue_for_live_set(sampler["queue_size"], sampler["nlive"])
-        except (TypeError, ValueError):
-            pass
+    if isinstance(md.get("sampler"), dict):
+        fit_queue_to_live_set(md["sampler"], wanted)
 
 
 def load_run(path: str | Path) -> RunSpec:

@@ -4,7 +4,8 @@ A cluster file (YAML) lists clusters, each with its catalogue, column map, centr
 and the X-ray (or optical) peaks of the main halo and every sub-halo in RA/Dec. The model of each
 cluster is generated from its peaks with the priors of the paper's Table 1 (Gaussian σ = 30″ on
 the main peak, flat 25″ circles on the sub-halo peaks, flat masses and concentrations,
-M_main > M_sub) and can be overridden (``model_overrides``, deep-merged).
+M_main > M_sub) and can be overridden (``model_overrides``, deep-merged). Its sampler settings
+are those calibrated for the shipped NFW model with as many halos (:func:`calibrated_sampler`).
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
 from ..batch.runspec import deep_merge
-from ..config import model_from_dict, read_yaml
+from ..config import fit_queue_to_live_set, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
+from ..shipped import shipped
 from .sky import (
     ColumnMap,
     parse_centre,
@@ -34,8 +36,10 @@ DEFAULT_PRIORS = {
     "sub": {"m200": "uniform(0.5e13, 49e13)", "c200": "uniform(1, 10)", "position_radius": 25.0},
     "statements": True,
     "likelihood": {"sigma_int": 0.3, "sigma_shape": 0.0, "z_source": 1.0},
-    "sampler": {"nlive": 250, "sample": "rwalk", "walks": 10, "bound": "multi", "dlogz": 0.1},
 }
+#: the shipped NFW model whose calibrated sampler a cluster with this many halos takes (more
+#: halos take the last; docs/realdata.md)
+_CALIBRATED_MODEL = {1: "nfw_main", 2: "nfw_main_sub", 3: "nfw_main_two_subs"}
 _CLUSTER_KEYS = {
     "name",
     "catalogue",
@@ -62,6 +66,7 @@ class Cluster:
     priors: dict
     model_overrides: dict
     seed: int
+    source: str = ""  # the cluster file, for error messages
 
     def peak_positions(self) -> dict[str, tuple[float, float]]:
         """Tangent-plane positions [arcsec] of the peaks about the cluster centre."""
@@ -94,6 +99,7 @@ class Cluster:
                     "m200": pr["sub"]["m200"],
                     "c200": pr["sub"]["c200"],
                 }
+        asked = pr.get("sampler") or {}
         d = {
             "name": f"{self.name}_model",
             "z_lens": self.z_lens,
@@ -102,14 +108,24 @@ class Cluster:
             if pr.get("statements", True)
             else [],
             "likelihood": dict(pr["likelihood"]),
-            "sampler": dict(pr["sampler"]),
+            # a value that is not a mapping is left for the model's validation (one error line)
+            "sampler": deep_merge(calibrated_sampler(len(halos)), asked)
+            if isinstance(asked, dict)
+            else asked,
         }
-        return deep_merge(d, self.model_overrides)
+        d = deep_merge(d, self.model_overrides)
+        over = self.model_overrides.get("sampler")
+        wanted = {k: v for a in (asked, over) if isinstance(a, dict) for k, v in a.items()}
+        if isinstance(d.get("sampler"), dict):
+            fit_queue_to_live_set(d["sampler"], wanted)
+        return d
 
     def model(self):
         d = self.model_dict()
         return model_from_dict(
-            d, source=f"cluster {self.name}", text=yaml.safe_dump(d, sort_keys=False)
+            d,
+            source=f"{self.source} [cluster {self.name}]".lstrip(),
+            text=yaml.safe_dump(d, sort_keys=False),
         )
 
     def read_catalogue(self) -> Table:
@@ -119,6 +135,16 @@ class Cluster:
         table.meta["cluster"] = self.name
         table.meta["z_lens"] = self.z_lens
         return table
+
+
+def calibrated_sampler(n_halos: int) -> dict:
+    """The sampler section (without its seed) of the shipped NFW model with ``n_halos`` halos,
+    whose settings simulation-based calibration checked (docs/calibration.md): a real cluster's
+    fit takes them unless its file says otherwise."""
+    name = _CALIBRATED_MODEL[min(max(n_halos, 1), max(_CALIBRATED_MODEL))]
+    sampler = dict(read_yaml(shipped(f"models/{name}.yaml"))["sampler"])
+    sampler.pop("seed", None)  # a cluster's seed is its own
+    return sampler
 
 
 def _sky(value, *, source: str, key: str) -> SkyCoord:
@@ -178,6 +204,7 @@ def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
             priors=priors,
             model_overrides=copy.deepcopy(c.get("model_overrides") or {}),
             seed=int(c.get("seed", i)),
+            source=src,
         )
         cl.model()  # validate the generated model now
         out.append(cl)
