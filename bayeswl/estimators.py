@@ -25,6 +25,13 @@ def normalised_weights(logwt: np.ndarray) -> np.ndarray:
     return w / w.sum()
 
 
+def weighted_mean_std(x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation of samples ``x`` ((n,) or (n, D)) under normalised weights
+    ``w`` (n,), over the samples (the std of the weighted distribution, no bias correction)."""
+    mean = w @ x
+    return mean, np.sqrt(np.maximum(w @ (x - mean) ** 2, 0.0))
+
+
 def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np.ndarray:
     """Quantiles ``q`` of samples ``x`` (n,) with weights ``w`` (interpolated weighted CDF)."""
     order = np.argsort(x)
@@ -39,8 +46,7 @@ def estimates(
 ) -> dict[str, np.ndarray]:
     """All estimates per parameter: keys ml, map, mean, median, std (D,), ci68, ci95 (D, 2)."""
     w = normalised_weights(logwt)
-    mean = w @ samples
-    std = np.sqrt(np.maximum(w @ (samples - mean) ** 2, 0.0))
+    mean, std = weighted_mean_std(samples, w)
     d = samples.shape[1]
     med = np.array([weighted_quantile(samples[:, j], w, 0.5) for j in range(d)])
     ci68 = np.array(

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from bayeswl.config import load_field, load_model
+from bayeswl.estimators import weighted_mean_std
 from bayeswl.fit import corrected_evidence, sampler_settings
 from bayeswl.likelihood import PriorTransform, build_likelihood
 from bayeswl.model import ModelSpace
@@ -55,17 +56,11 @@ CANDIDATES = [
 ]  # fmt: skip
 
 
-def _moments(samples: np.ndarray, weights: np.ndarray, idx: list[int]):
-    x = samples[:, idx]
-    mean = weights @ x
-    return mean, np.sqrt(weights @ (x - mean) ** 2)
-
-
 def _fit(space, like, settings, idx):
     t0 = time.process_time()
     run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
     cpu = time.process_time() - t0
-    mean, sd = _moments(run.samples, run.weights(), idx)
+    mean, sd = weighted_mean_std(run.samples[:, idx], run.weights())
     ev = corrected_evidence(run.logz, run.logzerr, space)
     return {"cpu_s": cpu, "ncall": run.ncall, "logz": ev["logz"], "logzerr": ev["logzerr"],
             "mean": mean, "sd": sd, "run": run}  # fmt: skip

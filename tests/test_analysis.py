@@ -63,6 +63,23 @@ def test_forecast_closed_form():
     assert error_in_mean(sigma, clusters_needed(sigma, 2.0) - 1) > 2.0 / 3
 
 
+def test_weighted_mean_std_is_numpys_weighted_moments():
+    """The one weighted-moment helper (estimates, offsets, bulleticity, benchmarks) against
+    numpy's own weighted average and covariance, for 1-D and 2-D samples."""
+    from bayeswl.estimators import normalised_weights, weighted_mean_std
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(500, 3)) * [1.0, 20.0, 1e14] + [0.0, 5.0, 3e14]
+    w = normalised_weights(rng.normal(size=500))
+    mean, std = weighted_mean_std(x, w)
+    assert mean == pytest.approx(np.average(x, axis=0, weights=w), rel=1e-12)
+    var = np.diag(np.cov(x, rowvar=False, aweights=w, bias=True))
+    assert std == pytest.approx(np.sqrt(var), rel=1e-10)
+    m1, s1 = weighted_mean_std(x[:, 1], w)
+    assert (m1, s1) == pytest.approx((mean[1], std[1]), rel=1e-12)
+    assert weighted_mean_std(np.full(4, 2.5), np.full(4, 0.25))[1] == 0.0  # no sqrt of -0
+
+
 def test_radial_tangential_conventions():
     truth = {"main": {"x": 0.0, "y": 0.0}, "sub1": {"x": 0.0, "y": 49.0}}
     er = radial_unit_vectors(truth)

@@ -18,6 +18,7 @@ import astropy.units as u
 import numpy as np
 
 from ..cosmology import make_cosmology
+from ..estimators import weighted_mean_std
 from .forecast import COSMIC_SHEAR_SCATTER
 from .offsets import radial_tangential
 
@@ -59,8 +60,7 @@ def measure(res) -> list[dict]:
                 "b_t_kpc": float(bt) * kpc_per_arcsec,
             }
         for name, s in (("b_r", br_s), ("b_t", bt_s)):
-            m = w @ s
-            row[f"sigma_{name}"] = float(math.sqrt(max(w @ (s - m) ** 2, 0.0)))
+            row[f"sigma_{name}"] = float(weighted_mean_std(s, w)[1])
         out.append(row)
     return out
 

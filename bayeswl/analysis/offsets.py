@@ -62,7 +62,7 @@ def posterior_offsets(res) -> dict:
     """Per halo of a result with a known truth: every estimator's (radial, tangential) offset,
     the posterior std of each component, and whether the truth lies inside the central 68% and
     95% credible intervals of each component (weighted nested samples)."""
-    from ..estimators import ESTIMATORS, central_quantiles, weighted_quantile
+    from ..estimators import ESTIMATORS, central_quantiles, weighted_mean_std, weighted_quantile
 
     truth = res.truth_fields()
     if not truth:
@@ -86,8 +86,7 @@ def posterior_offsets(res) -> dict:
             er_, et_ = radial_tangential(ex, ey, er)
             entry["estimates"][kind] = {"radial": float(er_), "tangential": float(et_)}
         for name, comp in (("radial", r), ("tangential", t)):
-            mean = w @ comp
-            entry["std"][name] = float(np.sqrt(max(w @ (comp - mean) ** 2, 0.0)))
+            entry["std"][name] = float(weighted_mean_std(comp, w)[1])
             lo68, hi68, lo95, hi95 = weighted_quantile(
                 comp, w, [*central_quantiles(0.68), *central_quantiles(0.95)]
             )
