@@ -4,7 +4,8 @@
   batched (compiled kernel) vs a plain per-point numpy evaluation.
 * likelihood: ln L per parameter point (baseline 2-halo model): the exact form vs option 7
   (interleaved, ratio), batched vs one point at a time vs the numpy path.
-* models: every shipped model fitted once (CPU-s, µs per point, ratios to NFW + NFW).
+* models: every shipped model fitted three times, in rounds (median CPU-s, µs per point, ratios to
+  NFW + NFW).
 * fit: the baseline 2-halo NFW fit at the shipped settings, median CPU time over 5 seeds,
   ncall, the share of time spent in the likelihood, and the ratios to the same fit with
   dynesty's point-by-point random walk and with the numpy likelihood.
@@ -144,9 +145,15 @@ def bench_likelihood(quick: bool) -> dict:
     }
 
 
-def bench_models(quick: bool) -> dict:
-    """Every shipped model fitted once to the baseline catalogue (its own sampler settings,
-    seed 0): CPU-s per fit, µs per likelihood point, ratios to NFW + NFW."""
+def bench_models(quick: bool, repeats: int = 3) -> dict:
+    """Every shipped model fitted to the baseline catalogue (its own sampler settings, seed 0):
+    CPU-s per fit, µs per likelihood point, ratios to NFW + NFW.
+
+    Each model is fitted ``repeats`` times (once when ``quick``), in rounds over all the models,
+    so that a machine changing speed during the run slows every model alike; the same seed gives
+    the same fit each time, so only the timing varies, and the median CPU-s is reported (one
+    fit per model scattered its ratios by ±20% on this shared machine).
+    """
     from .config import load_model, queue_for_live_set
     from .fit import sampler_settings
     from .likelihood import PriorTransform, build_likelihood
@@ -154,29 +161,36 @@ def bench_models(quick: bool) -> dict:
     from .sampling import run_nested
 
     cat, _, _, _ = _baseline()
-    rows = {}
+    fits = []
     for path in sorted(shipped("models").glob("*.yaml")):
         model = load_model(path)
         space = ModelSpace(model)
-        like = _CountingLike(build_likelihood(space, cat))
+        like = build_likelihood(space, cat)
         settings = {**sampler_settings(model).model_dump(), "seed": 0}
         if quick:
             settings["nlive"] = max(50, settings["nlive"] // 4)
             settings["queue_size"] = queue_for_live_set(settings["queue_size"], settings["nlive"])
-        like.like.batch(space.transform(np.full((2, space.ndim), 0.5)))  # load the kernels
-        c0 = time.process_time()
-        run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
-        cpu = time.process_time() - c0
-        rows[model.name] = {
-            "path": type(like.like).__name__,
-            "ndim": space.ndim,
-            "cpu_s": cpu,
-            "points": like.calls,
-            "us_per_point": 1e6 * like.seconds / max(like.calls, 1),
-        }
+        like.batch(space.transform(np.full((2, space.ndim), 0.5)))  # load the kernels
+        fits.append((model.name, space, like, settings))
+    rows: dict = {}
+    for _ in range(1 if quick else repeats):
+        for name, space, like, settings in fits:
+            counting = _CountingLike(like)
+            c0 = time.process_time()
+            run_nested(counting, PriorTransform(space), space.ndim, settings, progress=False)
+            cpu = time.process_time() - c0
+            r = rows.setdefault(name, {"path": type(like).__name__, "ndim": space.ndim,
+                                       "cpu_s_each": [], "us_per_point_each": []})  # fmt: skip
+            r["cpu_s_each"].append(cpu)
+            r["us_per_point_each"].append(1e6 * counting.seconds / max(counting.calls, 1))
+            r["points"] = counting.calls
+    for r in rows.values():
+        r["cpu_s"] = float(np.median(r["cpu_s_each"]))
+        r["us_per_point"] = float(np.median(r["us_per_point_each"]))
     ref = rows.get("nfw_main_sub")
     for r in rows.values():
         r["cpu_ratio_vs_nfw_main_sub"] = r["cpu_s"] / ref["cpu_s"] if ref else float("nan")
+        r["points_ratio_vs_nfw_main_sub"] = r["points"] / ref["points"] if ref else float("nan")
     return rows
 
 

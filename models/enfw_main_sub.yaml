@@ -29,7 +29,7 @@ likelihood:
   exclude_members: false
 sampler:
   method: static
-  nlive: 500            # 200 truncates the long tails of its 10-D posterior (docs/calibration.md)
+  nlive: 300            # 200 cuts long tails; 300 is as calibrated as 500 (docs/calibration.md)
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
   walks: 25             # steps per new live point (docs/calibration.md)
