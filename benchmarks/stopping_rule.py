@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bayeswl.config import load_field, load_model
-from bayeswl.estimators import estimates
+from bayeswl.estimators import weighted_mean_std
 from bayeswl.fit import sampler_settings
 from bayeswl.likelihood import PriorTransform, build_likelihood
 from bayeswl.model import ModelSpace
@@ -31,12 +31,6 @@ from bayeswl.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = sorted(p.stem for p in (REPO / "models").glob("*.yaml"))
-
-
-def moments(run) -> tuple[np.ndarray, np.ndarray]:
-    """Posterior mean and σ per parameter, as the result files' estimates compute them."""
-    est = estimates(run.samples, run.logwt, run.logl, np.zeros(len(run.logl)))
-    return est["mean"], est["std"]
 
 
 def main() -> None:
@@ -57,7 +51,7 @@ def main() -> None:
                 t0 = time.process_time()
                 run = run_nested(like, PriorTransform(space), space.ndim, settings, progress=False)
                 cpu = time.process_time() - t0
-                mean, sd = moments(run)
+                mean, sd = weighted_mean_std(run.samples, run.weights())
                 if ref is None:
                     ref = (run, mean, sd)
                 r, m0, s0 = ref
