@@ -142,7 +142,30 @@ def bench_likelihood(quick: bool) -> dict:
         "us_per_point_numpy_reference_batched": 1e6 * t_numpy_batch,
         "speedup_batched_vs_numpy_batched": t_numpy_batch / t_batch,
         "speedup_single_vs_numpy_single": t_numpy / t_single,
+        **bench_noisy_likelihood(space, like, theta, reps),
     }
+
+
+def bench_noisy_likelihood(space, like, theta, reps: int) -> dict:
+    """The exact form convolved with image-plane noise σ_n = 0.05 (bayeswl.noise) on the same
+    catalogue, interleaved with the noise-free exact form: at prior draws (the start of a fit,
+    where many galaxies lie near critical curves) and at the truth (a fit's end)."""
+    from . import likelihood as lk
+    from .fit import truth_vector
+
+    noisy = lk.CompiledLikelihood(space, like.x, like.y, like.e, like.beta, 0.3, None, 0.05)
+    truth = truth_vector(space.names, _baseline()[0].meta["truth"])
+    near = np.repeat(truth[None, :], len(theta), axis=0)
+    out = {}
+    for name, pts in (("prior_draws", theta), ("truth", near)):
+        noisy.batch(pts[:4])
+        t_n, t_e = [], []
+        for _ in range(reps):
+            t_n.append(_median_time(lambda pts=pts: noisy.batch(pts), 1) / len(pts))
+            t_e.append(_median_time(lambda pts=pts: like.batch(pts), 1) / len(pts))
+        out[f"us_per_point_noisy_{name}"] = 1e6 * float(np.median(t_n))
+        out[f"ratio_noisy_vs_exact_{name}"] = float(np.median(t_n) / np.median(t_e))
+    return out
 
 
 def bench_models(quick: bool, repeats: int = 3) -> dict:

@@ -140,10 +140,15 @@ def validate_catalogue(table: Table, *, source: str) -> None:
                 value=float(c[i]),
             )
     e = np.hypot(np.asarray(table["e1"], float), np.asarray(table["e2"], float))
-    if np.any(e >= 1):
-        i = int(np.flatnonzero(e >= 1)[0])
+    # noise can push a measured shape out of the unit disk: such a row is kept where the
+    # catalogue gives its measurement error (the exact likelihood convolves with it)
+    out = e >= 1
+    if "sigma_e" in table.colnames:
+        out &= ~(np.asarray(table["sigma_e"], float) > 0)
+    if np.any(out):
+        i = int(np.flatnonzero(out)[0])
         raise BayeswlInputError(
-            f"{(e >= 1).sum()} shape(s) with |e| >= 1, first at row {i}",
+            f"{out.sum()} shape(s) with |e| >= 1 and no sigma_e > 0, first at row {i}",
             source=source,
             key="e1,e2",
             value=float(e[i]),

@@ -186,7 +186,20 @@ class GalaxySpec(_Strict):
 class ContaminantSpec(_Strict):
     shape_bias: float = Field(0.0, ge=0, lt=1, description="σ of the additive bias amplitude")
     pixel_noise: float = Field(0.0, ge=0, lt=1, description="σ of per-galaxy noise amplitude")
+    #: "spin2": the paper's A e^{2iψ}, A ~ N(0, pixel_noise) (not a 2-D Gaussian);
+    #: "gaussian": N(0, pixel_noise) per component, the density the exact likelihood
+    #: convolves with (CONVENTIONS), written to the catalogue as its sigma_e column
+    noise_form: Literal["spin2", "gaussian"] = "spin2"
+    #: a galaxy whose observed shape reaches |e| >= 1: "drop" it (and count it), as a shape
+    #: catalogue would, or "keep" it (gaussian noise only: its sigma_e keeps it fittable)
+    unmeasurable: Literal["drop", "keep"] = "drop"
     member_fraction: float = Field(0.0, ge=0, le=10, description="members / background count")
+
+    @model_validator(mode="after")
+    def _keep_needs_gaussian_noise(self):
+        if self.unmeasurable == "keep" and self.noise_form != "gaussian":
+            raise ValueError("unmeasurable: keep needs noise_form: gaussian (a sigma_e per galaxy)")
+        return self
 
 
 class HaloSpec(_Strict):

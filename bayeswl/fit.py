@@ -187,7 +187,7 @@ def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str,
     (positions, shapes, β, σ after every selection), the sampler settings, the version."""
     arrays = [np.ascontiguousarray(np.broadcast_to(a, loglike.x.shape), dtype=float)
               for a in (loglike.x, loglike.y, loglike.e.real, loglike.e.imag, loglike.beta,
-                        loglike.sigma)]  # fmt: skip
+                        loglike.sigma, loglike.sigma_noise)]  # fmt: skip
     sampler = settings.model_dump(exclude={"checkpoint_every"})
     return {
         "model_sha256": sha256_of(model.text),

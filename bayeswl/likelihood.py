@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import noise
 from ._numba import HAVE_NUMBA, njit
 from .errors import BayeswlInputError
 from .lensing import (
@@ -96,6 +97,10 @@ class ShearLikelihood:
     """ln L(θ) for a catalogue; ``__call__`` takes one point (D,), :meth:`batch` takes (K, D).
 
     ``form`` is ``"exact"`` or ``"option7"`` (default: the model's ``likelihood.form``).
+    ``sigma`` is the source-plane σ per component (option 7: σ_int and any noise in
+    quadrature, as Lenstool; exact: σ_int). ``sigma_noise`` is the image-plane measurement
+    noise σ_n per component (scalar or (N,)): the exact form convolves with it
+    (:mod:`bayeswl.noise`) wherever it is > 0; option 7 ignores it.
     """
 
     space: ModelSpace
@@ -105,6 +110,7 @@ class ShearLikelihood:
     beta: np.ndarray | float
     sigma: np.ndarray | float  # per component, scalar or per galaxy (N,)
     form: str | None = None
+    sigma_noise: np.ndarray | float = 0.0
     log_norm: float = field(init=False)
 
     def __post_init__(self):
@@ -124,7 +130,23 @@ class ShearLikelihood:
         self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
         sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
         self._inv_s2 = 1.0 / sig**2
-        self.log_norm = log_normalisation(self.sigma, self.e, self.form)
+        self._sn2 = np.broadcast_to(np.asarray(self.sigma_noise, dtype=float), self.x.shape) ** 2
+        self.noisy = self.form == "exact" and bool(np.any(self._sn2 > 0))
+        if self.noisy:
+            if np.ndim(self.sigma) != 0:
+                raise BayeswlInputError(
+                    "the noise-convolved exact form takes one sigma_int, not per-galaxy sigma",
+                    source=self.space.config.source,
+                    key="likelihood.sigma_int",
+                    value=str(np.shape(self.sigma)),
+                )
+            self._sn2 = np.ascontiguousarray(self._sn2)
+            si = float(self.sigma)
+            self.log_norm = -self.x.size * (
+                math.log(2.0 * math.pi * si * si) + noise.log_truncation(si)
+            )
+        else:
+            self.log_norm = log_normalisation(self.sigma, self.e, self.form)
         self._step = chunk_size(self.x.size)
 
     @property
@@ -134,6 +156,10 @@ class ShearLikelihood:
     def shape_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """Σ_i of the point-dependent terms of ln L, (K,), for total κ and γ (K, N) (β in)."""
         om = 1.0 - kappa
+        if self.noisy:  # log_norm holds the constants of every galaxy's density
+            sigma_int = float(self.sigma)
+            dens = noise.log_density(self.e, gamma, om, sigma_int, np.sqrt(self._sn2))
+            return np.sum(dens, axis=1) - self.log_norm
         g1, g2 = gamma.real, gamma.imag
         n1, n2, den = transform_components(self._e1, self._e2, g1, g2, om, -1.0)
         s1, s2 = n1 / den, n2 / den
@@ -249,6 +275,160 @@ def _make_shape_kernel(exact: bool):
 shape_loglike_option7 = njit(_make_shape_kernel(False), fast=True)
 shape_loglike_exact = njit(_make_shape_kernel(True), fast=True)
 
+#: the Gauss–Hermite rules of :mod:`bayeswl.noise`, flat for the compiled kernel
+_GH_T = np.concatenate(noise.GH_NODES)
+_GH_LOGW = np.concatenate(noise.GH_LOGW)
+_GH_START = np.array([0, *np.cumsum(noise.ORDERS)[:-1]], dtype=np.int64)
+_GH_N = np.array(noise.ORDERS, dtype=np.int64)
+_GL_T = np.asarray(noise.GL_NODES)
+_GL_W = np.asarray(noise.GL_WEIGHTS)
+
+
+@njit(inline=True)
+def _online_lse(top, acc, v):
+    """One step of a running log-sum-exp: (top, acc) with Σ e^v = acc e^top."""
+    if v > top:
+        return v, acc * math.exp(top - v) + 1.0
+    return top, acc + math.exp(v - top)
+
+
+@njit(inline=True)
+def _lse_value(top, acc):
+    return top + math.log(acc) if top > -0.5 * noise.OUTSIDE else -math.inf
+
+
+@njit(inline=True)
+def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, code):
+    """One galaxy's ln p by :func:`bayeswl.noise.quadrature_log_density`'s rule ``code``."""
+    si = math.sqrt(sigma_int2)
+    inv_si = 0.5 / sigma_int2
+    inv_sn = 0.5 / sigma_n2
+    if code == 4:  # near a critical curve: the larger of two estimates continuous in g
+        out = _gauss_hermite(
+            e1, e2, g1, g2, a, 0.0, 0.0, si, 0.0, si, sigma_int2, sigma_n2, log_trunc, 2
+        )
+        sn = math.sqrt(sigma_n2)
+        start = _GH_START[1]
+        stop = start + _GH_N[1]
+        top, acc = -math.inf, 0.0
+        for p in range(start, stop):
+            for q in range(start, stop):
+                v = (
+                    _GH_LOGW[p]
+                    + _GH_LOGW[q]
+                    + noise.image_node_log_density(
+                        _GH_T[p], _GH_T[q], e1, e2, g1, g2, a, sn, inv_si
+                    )
+                )
+                top, acc = _online_lse(top, acc, v)
+        img = _lse_value(top, acc) + noise.image_log_constant(sigma_int2, log_trunc)
+        return max(out, img)
+    s1, s2, m11, m12, m21, m22 = noise.delens_matrix(e1, e2, g1, g2, a)
+    mu1, mu2, l11, l21, l22 = noise.proposal(s1, s2, m11, m12, m21, m22, sigma_int2, sigma_n2)
+    if code == 3:  # the edge rule
+        r_lo, r_hi, phi0, dphi = noise.edge_box(mu1, mu2, l11, l21, l22)
+        hr = 0.5 * (r_hi - r_lo)
+        top, acc = -math.inf, 0.0
+        for i in range(noise.EDGE_ORDER):
+            r = r_lo + hr * (_GL_T[i] + 1.0)
+            for j in range(noise.EDGE_ORDER):
+                v = math.log(_GL_W[i] * _GL_W[j] * hr * dphi) + noise.edge_node_log_integrand(
+                    r, phi0 + dphi * _GL_T[j], e1, e2, g1, g2, a, inv_si, inv_sn
+                )
+                top, acc = _online_lse(top, acc, v)
+        return _lse_value(top, acc) + noise.edge_log_constant(sigma_int2, sigma_n2, log_trunc)
+    out = _gauss_hermite(
+        e1, e2, g1, g2, a, mu1, mu2, l11, l21, l22, sigma_int2, sigma_n2, log_trunc, code
+    )
+    if out == -math.inf:  # every node outside the unit disk: the source prior as proposal
+        out = _gauss_hermite(
+            e1, e2, g1, g2, a, 0.0, 0.0, si, 0.0, si, sigma_int2, sigma_n2, log_trunc, code
+        )
+    return out
+
+
+@njit(inline=True)
+def _gauss_hermite(e1, e2, g1, g2, a, mu1, mu2, l11, l21, l22, sigma_int2, sigma_n2, log_trunc,
+                   which):  # fmt: skip
+    start = _GH_START[which - 1]
+    stop = start + _GH_N[which - 1]
+    inv_si = 0.5 / sigma_int2
+    inv_sn = 0.5 / sigma_n2
+    top, acc = -math.inf, 0.0
+    for p in range(start, stop):
+        for q in range(start, stop):
+            v = _GH_LOGW[p] + _GH_LOGW[q] + noise.node_log_integrand(
+                _GH_T[p], _GH_T[q], e1, e2, g1, g2, a, mu1, mu2, l11, l21, l22, inv_si, inv_sn
+            )  # fmt: skip
+            top, acc = _online_lse(top, acc, v)
+    return _lse_value(top, acc) + noise.log_constant(l11, l22, sigma_int2, sigma_n2, log_trunc)
+
+
+@njit(inline=True)
+def _noisy_galaxy(e1, e2, b, kappa, g1, g2, sn, sigma_int2):
+    """One galaxy's closed-form parts (:func:`bayeswl.noise.analytic_parts`) and method."""
+    a = 1.0 - b * kappa
+    gg1 = b * g1
+    gg2 = b * g2
+    s1, s2, m11, m12, m21, m22 = noise.delens_matrix(e1, e2, gg1, gg2, a)
+    ratio, add = noise.analytic_parts(
+        s1, s2, m11, m12, m21, m22, gg1, gg2, a, sigma_int2, sn * sn
+    )  # fmt: skip
+    closed = noise.closed_form_applies(
+        (gg1 * gg1 + gg2 * gg2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2
+    )
+    return ratio, add, closed, a, gg1, gg2, s1, s2
+
+
+@njit(fast=True)
+def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, log_norm, out):
+    """The exact form with image-plane noise (:func:`bayeswl.noise.log_density`, ``sn`` σ_n per
+    galaxy) for the K points of κ, γ (K, N): ``log_norm`` plus Σ_i of ln p_i less its constant
+    −ln(2πσ_int²) − ``log_trunc``. Galaxies in blocks of :data:`BLOCK`, as the noise-free
+    kernel: the closed form's ratios multiplied without a branch, one logarithm per block; the
+    few galaxies that need quadrature are taken in a second pass over their block."""
+    n = e1.size
+    const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
+    closed_in_block = np.empty(BLOCK, dtype=np.bool_)
+    for k in range(kappa.shape[0]):
+        tot = 0.0
+        for blk in range((n + BLOCK - 1) // BLOCK):
+            start = np.uint64(blk * BLOCK)
+            stop = np.uint64(min(blk * BLOCK + BLOCK, n))
+            prod = 1.0
+            nquad = 0
+            for i in range(start, stop):
+                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+                )  # fmt: skip
+                prod *= ratio if closed else 1.0
+                tot += add if closed else 0.0
+                nquad += 0 if closed else 1
+                closed_in_block[i - start] = closed
+            if 1.0 / BIG < prod < BIG:
+                tot += 0.5 * math.log(prod)
+                prod = 1.0
+            if nquad == 0 and prod == 1.0:
+                continue
+            for i in range(start, stop):  # quadrature, or logarithms galaxy by galaxy
+                if closed_in_block[i - start] and prod == 1.0:
+                    continue
+                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+                )  # fmt: skip
+                if not closed:
+                    which = noise.method(
+                        (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
+                        s1 * s1 + s2 * s2,
+                    )  # fmt: skip
+                    tot += _quadrature_log_density(
+                        e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which
+                    ) - const  # fmt: skip
+                elif prod != 1.0:
+                    tot += 0.5 * math.log(ratio)
+        val = log_norm + tot
+        out[k] = val if math.isfinite(val) else -math.inf
+
 
 @dataclass
 class CompiledLikelihood(ShearLikelihood):
@@ -270,6 +450,9 @@ class CompiledLikelihood(ShearLikelihood):
                 )
             )
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
+        if self.noisy:
+            self._log_trunc = noise.log_truncation(float(self.sigma))
+            self._sn = np.ascontiguousarray(np.sqrt(self._sn2))
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         kappa, g1, g2 = np.zeros((3, t.shape[0], self.x.size))
@@ -278,6 +461,12 @@ class CompiledLikelihood(ShearLikelihood):
             pp = t[:, cols] if cols is not None else np.column_stack([vals[k] for k in keys])
             kern(pp, consts, self.x, self.y, aux, kappa, g1, g2)
         out = np.empty(t.shape[0])
+        if self.noisy:
+            shape_loglike_noisy(
+                kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
+                float(self.sigma) ** 2, self._log_trunc, self.log_norm, out,
+            )  # fmt: skip
+            return out
         self._reduce(
             kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2,
             self.log_norm, out,
@@ -312,15 +501,6 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
     x = np.ascontiguousarray(np.asarray(table["x"], dtype=float)[use])
     y = np.ascontiguousarray(np.asarray(table["y"], dtype=float)[use])
     e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]
-    if spec.form == "exact" and np.any(np.abs(e) >= 1.0):
-        i = int(np.flatnonzero(np.abs(e) >= 1.0)[0])
-        raise BayeswlInputError(
-            f"{int(np.sum(np.abs(e) >= 1.0))} shapes with |e| >= 1 (first: row {i}); the exact "
-            "likelihood needs |e| < 1",
-            source=source,
-            key="e1, e2",
-            value=f"{e[i].real:.4g}, {e[i].imag:.4g}",
-        )
     if spec.z_source == "per_galaxy":
         if "z" not in table.colnames:
             raise BayeswlInputError(
@@ -338,7 +518,33 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
             )
     else:
         beta = float(space.geometry.beta(float(spec.z_source)))
-    sigma: np.ndarray | float = spec.sigma
+    sigma, noise_sigma = shape_errors(spec, table, use, source=source)
+    if spec.form == "exact":
+        out = (np.abs(e) >= 1.0) & (np.broadcast_to(noise_sigma, e.shape) == 0)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise BayeswlInputError(
+                f"{int(out.sum())} shapes with |e| >= 1 and no measurement noise (first: row "
+                f"{i}); the exact likelihood gives them probability 0 (give sigma_shape or a "
+                "sigma_e column: with noise they keep their probability)",
+                source=source,
+                key="e1, e2",
+                value=f"{e[i].real:.4g}, {e[i].imag:.4g}",
+            )
+    cls = CompiledLikelihood if compiled_available(space) else ShearLikelihood
+    return cls(space, x, y, e, beta, sigma, None, noise_sigma)
+
+
+def shape_errors(spec, table, use: np.ndarray, *, source: str):
+    """(σ, σ_n) of :class:`ShearLikelihood` for a model's likelihood settings and a catalogue.
+
+    option 7: σ = √(σ_int² + σ_n²) in the source plane (Lenstool), σ_n unused. exact: σ =
+    σ_int, and σ_n the image-plane noise: the model's ``sigma_shape`` or, where the catalogue
+    has one (and ``use_shape_errors``), its per-galaxy ``sigma_e``. A ``sigma_total`` column is
+    a total source-plane σ in both forms (no convolution). Columns per component, χ units.
+    """
+    noise_sigma: np.ndarray | float = spec.sigma_shape
+    sigma: np.ndarray | float = spec.sigma if spec.form == "option7" else spec.sigma_int
     for col in ("sigma_total", "sigma_e") if spec.use_shape_errors else ():
         if col in table.colnames:
             s = np.asarray(table[col], dtype=float)[use]
@@ -352,7 +558,11 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
                     key=col,
                     value=float(s[i]),
                 )
-            sigma = s if col == "sigma_total" else np.hypot(spec.sigma_int, s)
+            if col == "sigma_total":
+                sigma, noise_sigma = s, 0.0
+            elif spec.form == "option7":
+                sigma = np.hypot(spec.sigma_int, s)
+            else:
+                noise_sigma = s
             break
-    cls = CompiledLikelihood if compiled_available(space) else ShearLikelihood
-    return cls(space, x, y, e, beta, sigma)
+    return sigma, noise_sigma

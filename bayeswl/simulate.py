@@ -3,7 +3,7 @@
 Realisation ``k`` of a field with seed ``s`` draws from ``SeedSequence(s, spawn_key=(k,))``,
 with one child stream per ingredient (positions, redshifts, shapes, bias, noise, members), so
 realisation k alone equals realisation k of a batch, and switching one contaminant on leaves
-the others' draws unchanged. Decisions beyond CONVENTIONS (``docs/simulation.md``): a galaxy
+the others' draws unchanged. Decisions beyond CONVENTIONS (``docs/conventions.md``): a galaxy
 whose *observed* shape reaches |e| >= 1 (possible only through bias and pixel noise) is left out
 of the catalogue, as a shape measurement would leave it out, and counted in the metadata
 (``n_unmeasurable``); cluster members follow the projected *spherical* NFW of the first halo
@@ -61,6 +61,14 @@ def draw_spin2(rng: np.random.Generator, n: int, sigma: float) -> np.ndarray:
     amp = sigma * rng.standard_normal(n)
     psi = rng.uniform(0.0, np.pi, n)
     return amp * np.exp(2j * psi)
+
+
+def draw_noise(rng: np.random.Generator, n: int, sigma: float, form: str) -> np.ndarray:
+    """Per-galaxy pixel noise, shape (n,): the paper's spin-2 form (:func:`draw_spin2`) or a
+    2-D Gaussian of σ per component (``"gaussian"``)."""
+    if form == "gaussian":
+        return sigma * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+    return draw_spin2(rng, n, sigma)
 
 
 def sample_members(
@@ -133,10 +141,11 @@ class Simulator:
         e_int = draw_intrinsic(rng["shapes"], x.size, gal.sigma_int)
         e_img = lens_shape(e_int, gamma, 1.0 - kappa)
         bias = draw_spin2(rng["bias"], 1, con.shape_bias)[0]
-        e_obs = e_img + bias + draw_spin2(rng["noise"], x.size, con.pixel_noise)
+        e_obs = e_img + bias + draw_noise(rng["noise"], x.size, con.pixel_noise, con.noise_form)
         # a galaxy pushed to |e| >= 1 by bias and noise has no measurable shape: a real shape
-        # catalogue does not contain it, so it is left out (and counted), deterministically
-        keep = np.abs(e_obs) < 1
+        # catalogue does not contain it, so it is left out (and counted), deterministically,
+        # unless the field keeps it (gaussian noise: the likelihood convolves with its σ)
+        keep = (np.abs(e_obs) < 1) | (con.unmeasurable == "keep")
         n_dropped = int(np.sum(~keep))
         x, y, z, member = x[keep], y[keep], z[keep], member[keep]
         kappa, gamma, e_int, e_obs = kappa[keep], gamma[keep], e_int[keep], e_obs[keep]
@@ -157,6 +166,8 @@ class Simulator:
                 "member": member,
             }
         )
+        if con.noise_form == "gaussian":
+            table["sigma_e"] = np.full(len(table), con.pixel_noise)
         for col, unit in (("x", "arcsec"), ("y", "arcsec")):
             table[col].unit = unit
         table.meta.update(

@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/sbc_diagnostics.py conditional RUN [--realisations N] [--params P,Q]
     .venv/bin/python benchmarks/sbc_diagnostics.py mcmc RUN DIR [--steps 4000]
+    .venv/bin/python benchmarks/sbc_diagnostics.py wilks RUN [--realisations N] [--source-plane]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -12,6 +13,13 @@ parameters are, so a failure here means the likelihood is not the density the si
 from (or the prior not the truths' distribution); a pass with a failing SBC points at the
 posterior computation. Only parameters with a one-dimensional prior can be conditioned on this
 way (not a circle's x or y).
+
+``wilks`` is sampler-free too: for each realisation it maximises ln L locally from the truth
+(Nelder–Mead in parameters scaled by 1″, 10% of the mass, 0.5 in concentration) and prints the
+distribution of 2[ln L(max) − ln L(truth)], which for a likelihood that is the simulator's
+density follows χ²_D (mean D; the share beyond χ²_D's 99.9% point 0.1%). ``--source-plane``
+fits the same catalogues with the old noise treatment (σ_n in quadrature with σ_int in the
+source plane, galaxies with |e| ≥ 1 left out), for a before/after in one run.
 
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
@@ -158,6 +166,61 @@ def mcmc(run_path: str, out_dir: str, steps: int) -> None:
               f"{np.median(stack['mix'][:, j]):.2f}σ")  # fmt: skip
 
 
+def _scales(space, truth: np.ndarray) -> np.ndarray:
+    out = []
+    for name, t in zip(space.names, truth, strict=True):
+        par = name.split(".")[-1]
+        out.append(1.0 if par in ("x", "y") else 0.1 * abs(t) if par.startswith("m") else 0.5)
+    return np.array(out)
+
+
+def _wilks_one(job: tuple[str, int, bool]) -> float:
+    from scipy.optimize import minimize
+
+    pin_threads()
+    run_path, k, source_plane = job
+    space, like, truth, _ = task_problem(load_run(run_path), k)
+    if source_plane:  # the old treatment: σ_n added to σ_int in the source plane
+        keep = np.abs(like.e) < 1
+        sig = float(np.hypot(like.sigma, np.max(like.sigma_noise)))
+        like = type(like)(space, like.x[keep], like.y[keep], like.e[keep],
+                          np.broadcast_to(like.beta, like.x.shape)[keep], sig)  # fmt: skip
+    scale = _scales(space, truth)
+    at_truth = like(truth)
+
+    def f(z):
+        v = like(truth + z * scale)
+        return -v if np.isfinite(v) else 1e300
+
+    z = np.zeros(truth.size)
+    for _ in range(2):  # a restart from the first optimum
+        simplex = np.vstack([z, z + 0.5 * np.eye(truth.size)])
+        res = minimize(f, z, method="Nelder-Mead", options={
+            "initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-7,
+            "maxfev": 2000 * truth.size, "adaptive": True})  # fmt: skip
+        z = res.x
+    return float(2.0 * (-res.fun - at_truth))
+
+
+def wilks(run_path: str, realisations: int | None, source_plane: bool) -> None:
+    from scipy import stats
+
+    run = load_run(run_path)
+    n = realisations or run.realisations
+    dim = ModelSpace(run.model_config(make_tasks(run)[0].model, {})).ndim
+    with ProcessPoolExecutor(2) as pool:
+        gaps = np.array(list(pool.map(_wilks_one, [(run_path, k, source_plane) for k in range(n)])))
+    q999 = stats.chi2(dim).ppf(0.999)
+    mean_err = np.sqrt(2 * dim / n)
+    form = "source-plane noise (old)" if source_plane else "the fitted likelihood"
+    print(f"== {run_path}: {n} realisations, {form}; 2[lnL(max) - lnL(truth)] vs chi2_{dim}")
+    print(
+        f"mean {gaps.mean():.2f} (chi2: {dim} +- {mean_err:.2f}), median {np.median(gaps):.2f}, "
+        f"max {gaps.max():.1f}, beyond the 99.9% point {np.mean(gaps > q999):.3f} "
+        f"({int(np.sum(gaps > q999))}), KS p {stats.kstest(gaps, stats.chi2(dim).cdf).pvalue:.3f}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -169,9 +232,15 @@ def main() -> None:
     m.add_argument("run")
     m.add_argument("dir")
     m.add_argument("--steps", type=int, default=4000)
+    w = sub.add_parser("wilks")
+    w.add_argument("run")
+    w.add_argument("--realisations", type=int)
+    w.add_argument("--source-plane", action="store_true")
     a = ap.parse_args()
     if a.cmd == "conditional":
         conditional(a.run, a.realisations, a.params)
+    elif a.cmd == "wilks":
+        wilks(a.run, a.realisations, a.source_plane)
     else:
         mcmc(a.run, a.dir, a.steps)
 
