@@ -282,6 +282,8 @@ _GH_START = np.array([0, *np.cumsum(noise.ORDERS)[:-1]], dtype=np.int64)
 _GH_N = np.array(noise.ORDERS, dtype=np.int64)
 _GL_T = np.asarray(noise.GL_NODES)
 _GL_W = np.asarray(noise.GL_WEIGHTS)
+_GL_PHI_T = np.asarray(noise.GL_PHI_NODES)
+_GL_PHI_W = np.asarray(noise.GL_PHI_WEIGHTS)
 
 
 @njit(inline=True)
@@ -298,45 +300,53 @@ def _lse_value(top, acc):
 
 
 @njit(inline=True)
-def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, code):
-    """One galaxy's ln p by :func:`bayeswl.noise.quadrature_log_density`'s rule ``code``."""
+def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, code, trig):
+    """One galaxy's ln p by :func:`bayeswl.noise.quadrature_log_density`'s rule ``code``
+    (``trig`` a (2, EDGE_ORDER_PHI) scratch array for the edge rule)."""
     si = math.sqrt(sigma_int2)
     inv_si = 0.5 / sigma_int2
     inv_sn = 0.5 / sigma_n2
-    if code == 4:  # near a critical curve: the larger of two estimates continuous in g
-        out = _gauss_hermite(
-            e1, e2, g1, g2, a, 0.0, 0.0, si, 0.0, si, sigma_int2, sigma_n2, log_trunc, 2
-        )
+    if code == 4:  # near a critical curve: two proposals continuous in g, balanced
         sn = math.sqrt(sigma_n2)
         start = _GH_START[1]
         stop = start + _GH_N[1]
         top, acc = -math.inf, 0.0
-        for p in range(start, stop):
-            for q in range(start, stop):
-                v = (
-                    _GH_LOGW[p]
-                    + _GH_LOGW[q]
-                    + noise.image_node_log_density(
-                        _GH_T[p], _GH_T[q], e1, e2, g1, g2, a, sn, inv_si
+        for image in (False, True):
+            for p in range(start, stop):
+                for q in range(start, stop):
+                    v = (
+                        _GH_LOGW[p]
+                        + _GH_LOGW[q]
+                        + noise.mis_node(_GH_T[p], _GH_T[q], e1, e2, g1, g2, a, si, sn, image)
                     )
+                    top, acc = _online_lse(top, acc, v)
+        return _lse_value(top, acc) + noise.mis_log_constant(log_trunc)
+    if code == 3:  # the edge rule, in the image plane: a sum of products, one exp a node
+        r_lo, r_hi, phi0, dphi = noise.edge_box(e1, e2, math.sqrt(sigma_n2))
+        hr = 0.5 * (r_hi - r_lo)
+        c0, s0 = math.cos(phi0), math.sin(phi0)
+        for j in range(noise.EDGE_ORDER_PHI):  # cos, sin of φ0 + Δφ t_j by angle addition
+            cd, sd = math.cos(dphi * _GL_PHI_T[j]), math.sin(dphi * _GL_PHI_T[j])
+            trig[0, j] = c0 * cd - s0 * sd
+            trig[1, j] = s0 * cd + c0 * sd
+        ref = noise.edge_node_exponent(r_lo + hr, c0, s0, e1, e2, g1, g2, a, inv_si, inv_sn)[1]
+        acc = 0.0
+        for i in range(noise.EDGE_ORDER):
+            rho = r_lo + hr * (_GL_T[i] + 1.0)
+            radial = _GL_W[i] * math.exp(noise.edge_radial_log_factor(rho))
+            part = 0.0
+            for j in range(noise.EDGE_ORDER_PHI):
+                log_detm, expo = noise.edge_node_exponent(
+                    rho, trig[0, j], trig[1, j], e1, e2, g1, g2, a, inv_si, inv_sn
                 )
-                top, acc = _online_lse(top, acc, v)
-        img = _lse_value(top, acc) + noise.image_log_constant(sigma_int2, log_trunc)
-        return max(out, img)
+                part += _GL_PHI_W[j] * math.exp(log_detm + expo - ref)
+            acc += radial * part
+        if not acc > 0.0:
+            return -math.inf
+        const = noise.edge_log_constant(sigma_int2, sigma_n2, log_trunc)
+        return math.log(acc * hr * dphi) + ref + const
     s1, s2, m11, m12, m21, m22 = noise.delens_matrix(e1, e2, g1, g2, a)
     mu1, mu2, l11, l21, l22 = noise.proposal(s1, s2, m11, m12, m21, m22, sigma_int2, sigma_n2)
-    if code == 3:  # the edge rule
-        r_lo, r_hi, phi0, dphi = noise.edge_box(mu1, mu2, l11, l21, l22)
-        hr = 0.5 * (r_hi - r_lo)
-        top, acc = -math.inf, 0.0
-        for i in range(noise.EDGE_ORDER):
-            r = r_lo + hr * (_GL_T[i] + 1.0)
-            for j in range(noise.EDGE_ORDER):
-                v = math.log(_GL_W[i] * _GL_W[j] * hr * dphi) + noise.edge_node_log_integrand(
-                    r, phi0 + dphi * _GL_T[j], e1, e2, g1, g2, a, inv_si, inv_sn
-                )
-                top, acc = _online_lse(top, acc, v)
-        return _lse_value(top, acc) + noise.edge_log_constant(sigma_int2, sigma_n2, log_trunc)
     out = _gauss_hermite(
         e1, e2, g1, g2, a, mu1, mu2, l11, l21, l22, sigma_int2, sigma_n2, log_trunc, code
     )
@@ -390,6 +400,7 @@ def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, 
     n = e1.size
     const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
     closed_in_block = np.empty(BLOCK, dtype=np.bool_)
+    trig = np.empty((2, noise.EDGE_ORDER_PHI))
     for k in range(kappa.shape[0]):
         tot = 0.0
         for blk in range((n + BLOCK - 1) // BLOCK):
@@ -422,7 +433,8 @@ def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, 
                         s1 * s1 + s2 * s2,
                     )  # fmt: skip
                     tot += _quadrature_log_density(
-                        e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which
+                        e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which,
+                        trig,
                     ) - const  # fmt: skip
                 elif prod != 1.0:
                     tot += 0.5 * math.log(ratio)

@@ -22,18 +22,16 @@ noise-free exact form); :func:`analytic_parts` adds the first order in c (|c| �
 expectation of 3 c·u − (c·u)(χ_s* + Mu)·Mu/σ_int² under the Gaussian in u of the linearised
 integrand. Its error is second order in |g| σ_n.
 
-Where that is not small, near the unit circle (|χ_obs| or |χ_s*| within a few σ_n of 1, where
-p_s is cut) and for |g| > 0.5, the integral is taken by Gauss–Hermite quadrature in the source
-plane (:func:`quadrature_log_density`) under the Gaussian proposal that is the product of the
-source prior and the back-mapped noise, of mean σ_int² C⁻¹ χ_s* and covariance
-σ_int² I − σ_int⁴ C⁻¹ (C = σ_int² I + σ_n² M Mᵀ); the exact integrand over it is smooth where L
-is near-linear over the noise, and nodes outside the unit disk count 0. Where that proposal may
-miss the integrand's mass (order 8, or every node outside the disk) the source prior is the
-proposal too and the larger estimate is kept, so no galaxy has probability 0.
-:func:`method` chooses.
+Where that is not small the integral is taken by quadrature (:func:`method` chooses):
+Gauss–Hermite in the source plane under the Gaussian proposal that is the product of the source
+prior and the back-mapped noise, of mean σ_int² C⁻¹ χ_s* and covariance σ_int² I − σ_int⁴ C⁻¹
+(C = σ_int² I + σ_n² M Mᵀ); near the unit circle (|χ_obs| or |χ_s*| within a few σ_n of 1,
+where p_s is cut), Gauss–Legendre over a polar box about χ_obs in ε coordinates of the image
+plane, where the integrand is smooth up to the circle; near a critical curve (|g| ≥ 0.8),
+multiple importance sampling of two proposals that do not depend on the de-lensed shape.
 Measured against brute-force integration (tests/test_noise.py, docs/calibration.md): |Δ ln p|
-≲ 1e-3 per galaxy for |g| ≤ 0.6 and σ_n ≤ 0.07; near a critical curve (0.8 ≲ |g| ≲ 1.3) the
-quadrature is not accurate (errors of order unity in that galaxy's ln p): few galaxies lie there.
+≤ 3e-3 per galaxy for |g| ≤ 0.45, ≲ 0.03 up to |g| = 0.75, and ≲ 0.2 (typically 0.03) next to
+a critical curve, where few galaxies lie.
 
 Everything here is plain arithmetic on scalars or arrays, so that the numpy path
 (:func:`log_density`) and the compiled kernel (:mod:`bayeswl.likelihood`) share the formulas.
@@ -60,14 +58,16 @@ U_ORDER4 = 0.016
 G2_CLOSED = 0.25
 G2_CRITICAL = 0.64
 #: a galaxy within these many σ_n of the unit circle, in χ_obs or χ_s*, takes the edge rule
-EDGE_SIGMAS_OBS = 3.0
-EDGE_SIGMAS_SOURCE = 4.0
+EDGE_SIGMAS_OBS = 2.5
+EDGE_SIGMAS_SOURCE = 3.0
 GH_NODES = tuple(np.polynomial.hermite.hermgauss(n)[0] for n in ORDERS)
 GH_LOGW = tuple(np.log(np.polynomial.hermite.hermgauss(n)[1]) for n in ORDERS)
-#: the edge rule: Gauss–Legendre of this order in r and in φ, over this many widths
+#: the edge rule: Gauss–Legendre of these orders in ρ and in φ, over this many σ_n
 EDGE_ORDER = 12
+EDGE_ORDER_PHI = 12
 EDGE_WIDTHS = 5.0
 GL_NODES, GL_WEIGHTS = np.polynomial.legendre.leggauss(EDGE_ORDER)
+GL_PHI_NODES, GL_PHI_WEIGHTS = np.polynomial.legendre.leggauss(EDGE_ORDER_PHI)
 LOG_2PI = math.log(2.0 * math.pi)
 SQRT2 = math.sqrt(2.0)
 #: subtracted from a node's ln integrand outside the unit disk (a select without a branch, and
@@ -98,15 +98,18 @@ def closed_form_applies(gabs2, sigma_n, e_abs2, s_abs2) -> bool:
 def method(gabs2, sigma_n, e_abs2, s_abs2):
     """How a galaxy's density is evaluated, for |g|², noise σ_n, |χ_obs|² and |χ_s*|² (arrays
     or scalars): 0 the closed form; 1, 2 product-proposal Gauss–Hermite of order ORDERS[0],
-    ORDERS[1]; 3 the edge rule; 4 near a critical curve. σ_n = 0 is always 0 (the exact
+    ORDERS[1]; 3 the edge rule (near the unit circle, and instead of order 8 where |χ_obs| >
+    10 σ_n); 4 near a critical curve. σ_n = 0 is always 0 (the exact
     noise-free form); NaN (a = 0) takes 4."""
     u2 = gabs2 * sigma_n * sigma_n
     crit = (gabs2 < G2_CRITICAL) == False  # noqa: E712 (numpy arrays and numba scalars alike)
     edge = _edge(sigma_n, e_abs2, s_abs2)
     closed = (u2 < U_ANALYTIC * U_ANALYTIC) & (gabs2 < G2_CLOSED) & (edge == False)  # noqa: E712
     order8 = (u2 < U_ORDER4 * U_ORDER4) == False  # noqa: E712
+    # the edge rule is more accurate than order 8 wherever its box leaves out the origin
+    box = order8 & (e_abs2 > (2.0 * EDGE_WIDTHS * sigma_n) ** 2)
     code = 1 + order8 * 1
-    code = code + (edge * 1) * (3 - code)
+    code = code + ((edge | box) * 1) * (3 - code)
     code = code + (crit * 1) * (4 - code)
     return (sigma_n > 0.0) * (closed == False) * code  # noqa: E712
 
@@ -227,55 +230,107 @@ def log_constant(l11, l22, sigma_int2, sigma_n2, log_trunc):
     )  # fmt: skip
 
 
-@njit(inline=True)
-def image_node_log_density(t1, t2, e1, e2, g1, g2, a, sigma_n, inv_2si2):
-    """ln of the noise-free density p_s(χ_s)|det M| (less :func:`image_log_constant`) at the
-    image-plane node y = χ_obs + √2 σ_n t (−OUTSIDE beyond the unit disk, where it is 0)."""
-    y1 = e1 + SQRT2 * sigma_n * t1
-    y2 = e2 + SQRT2 * sigma_n * t2
-    s1, s2, m11, m12, m21, m22 = delens_matrix(y1, y2, g1, g2, a)
-    val = np.log(np.abs(m11 * m22 - m12 * m21)) - (s1 * s1 + s2 * s2) * inv_2si2
-    return val - OUTSIDE * (y1 * y1 + y2 * y2 >= 1.0)
-
-
-@njit(inline=True)
-def image_log_constant(sigma_int2, log_trunc):
-    """−ln π of the image-plane Gauss–Hermite rule, −ln(2πσ_int²) and the truncation."""
-    return -math.log(math.pi) - LOG_2PI - math.log(sigma_int2) - log_trunc
-
-
 def log_truncation(sigma_int: float) -> float:
     """ln of the mass of N(0, σ_int² I) inside the unit disk, 1 − e^{−1/(2σ_int²)}."""
     return math.log(-math.expm1(-0.5 / sigma_int**2))
 
 
 @njit(inline=True)
-def edge_box(mu1, mu2, l11, l21, l22):
-    """The polar box of the edge rule about the proposal's mean μ: (r_lo, r_hi, φ0, Δφ), r
-    within EDGE_WIDTHS widths of |μ| and inside the unit disk, φ within φ0 ± Δφ."""
-    p11 = l11 * l11
-    p12 = l11 * l21
-    p22 = l21 * l21 + l22 * l22
-    half = 0.5 * (p11 + p22)
-    w = np.sqrt(half + np.sqrt(0.25 * (p11 - p22) * (p11 - p22) + p12 * p12))
-    rad = np.sqrt(mu1 * mu1 + mu2 * mu2)
-    span = EDGE_WIDTHS * w
+def edge_box(e1, e2, sigma_n):
+    """The polar box of the edge rule about χ_obs, in the image plane: (ρ_lo, ρ_hi, φ0, Δφ),
+    radii as ε = χ/(1 + √(1 − |χ|²)) within EDGE_WIDTHS σ_n of min(|χ_obs|, 1) and inside the
+    unit disk, φ within φ0 ± Δφ."""
+    rad = np.sqrt(e1 * e1 + e2 * e2)
     inside = np.minimum(rad, 1.0)
-    r_hi = np.minimum(1.0, rad + span)
+    span = EDGE_WIDTHS * sigma_n
+    r_hi = np.minimum(1.0, inside + span)
     r_lo = np.maximum(0.0, inside - span)
     dphi = np.minimum(math.pi, span / np.maximum(inside, 1e-3))
-    return r_lo, r_hi, np.arctan2(mu2, mu1), dphi
+    rho_lo = r_lo / (1.0 + np.sqrt(1.0 - r_lo * r_lo))
+    rho_hi = r_hi / (1.0 + np.sqrt(1.0 - r_hi * r_hi))
+    return rho_lo, rho_hi, np.arctan2(e2, e1), dphi
 
 
 @njit(inline=True)
-def edge_node_log_integrand(r, phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
-    """ln[r p_s(χ_s) N₂(χ_obs − L(χ_s))] (less :func:`edge_log_constant`) at χ_s = r e^{iφ}."""
-    x1 = r * np.cos(phi)
-    x2 = r * np.sin(phi)
-    n1, n2, den = _lens_map(x1, x2, g1, g2, a, 1.0)
-    d1 = e1 - n1 / den
-    d2 = e2 - n2 / den
-    return np.log(r) - r * r * inv_2si2 - (d1 * d1 + d2 * d2) * inv_2sn2
+def edge_radial_log_factor(rho):
+    """ln[ρ |∂χ/∂ε|] = ln[4ρ(1 − ρ²)/(1 + ρ²)³] of the edge rule's polar ε coordinates."""
+    q = 1.0 + rho * rho
+    return np.log(4.0 * rho * (1.0 - rho * rho) / (q * q * q))
+
+
+@njit(inline=True)
+def edge_node_exponent(rho, cos_phi, sin_phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
+    """(ln|det M(y)|, −|χ_s|²/(2σ_int²) − |χ_obs − y|²/(2σ_n²)) at the image shape y = χ(ε),
+    ε = ρ e^{iφ}: with :func:`edge_radial_log_factor`, the ln of the edge rule's integrand
+    p_I(y) N₂(χ_obs − y; σ_n) ρ |∂χ/∂ε| less :func:`edge_log_constant`."""
+    r = 2.0 * rho / (1.0 + rho * rho)
+    y1 = r * cos_phi
+    y2 = r * sin_phi
+    s1, s2, m11, m12, m21, m22 = delens_matrix(y1, y2, g1, g2, a)
+    d1 = e1 - y1
+    d2 = e2 - y2
+    expo = -(s1 * s1 + s2 * s2) * inv_2si2 - (d1 * d1 + d2 * d2) * inv_2sn2
+    return np.log(np.abs(m11 * m22 - m12 * m21)), expo
+
+
+def edge_node_log_integrand(rho, phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
+    """ln[p_I(y) N₂(χ_obs − y; σ_n) ρ |∂χ/∂ε|] (less :func:`edge_log_constant`) at the image
+    shape y = χ(ε), ε = ρ e^{iφ}, with p_I = p_s(L⁻¹y)|det M| the noise-free density of images
+    (numpy). The edge rule integrates over the image plane in ε, where p_I |∂χ/∂ε| is smooth
+    up to the unit circle (|∂χ/∂ε| = 4(1 − ρ²)/(1 + ρ²)³); in χ it has a square-root edge that
+    a rule in χ resolves badly at |g| ≳ 0.4."""
+    log_detm, expo = edge_node_exponent(
+        rho, np.cos(phi), np.sin(phi), e1, e2, g1, g2, a, inv_2si2, inv_2sn2
+    )
+    return edge_radial_log_factor(rho) + log_detm + expo
+
+
+@njit(inline=True)
+def _logaddexp(u, v):
+    top = np.maximum(u, v)
+    return top + np.log1p(np.exp(-np.abs(u - v)))
+
+
+@njit(inline=True)
+def mis_node(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n, image):
+    """One node of the near-critical rule (method 4), less :func:`mis_log_constant`: multiple
+    importance sampling with the balance heuristic over two proposals that do not depend on the
+    de-lensed shape (so the estimate is continuous in g): the source prior N(0, σ_int² I)
+    (``image`` False: χ_s = √2 σ_int t) and the noise in the image plane pulled back through
+    the lens (``image`` True: y = χ_obs + √2 σ_n t, χ_s = L⁻¹(y)), whose density in χ_s is
+    q₂ = N₂(χ_obs − L(χ_s); σ_n)/|det M(L(χ_s))|. The node's value is ln[f/(q₁ + q₂)] less
+    constants, f the integrand (each proposal's e^{−t²} is the rule's weight function);
+    −OUTSIDE where χ_s or y leaves the unit disk."""
+    inv_si = 0.5 / (sigma_int * sigma_int)
+    inv_sn = 0.5 / (sigma_n * sigma_n)
+    if image:
+        y1 = e1 + SQRT2 * sigma_n * t1
+        y2 = e2 + SQRT2 * sigma_n * t2
+        s1, s2, m11, m12, m21, m22 = delens_matrix(y1, y2, g1, g2, a)
+        x1 = s1
+        x2 = s2
+    else:
+        x1 = SQRT2 * sigma_int * t1 + 0.0 * e1  # an array where e1 is one (numba's typing)
+        x2 = SQRT2 * sigma_int * t2 + 0.0 * e1
+        n1, n2, den = _lens_map(x1, x2, g1, g2, a, 1.0)
+        y1 = n1 / den
+        y2 = n2 / den
+        s1, s2, m11, m12, m21, m22 = delens_matrix(y1, y2, g1, g2, a)
+    log_detm = np.log(np.abs(m11 * m22 - m12 * m21))
+    log_q1 = -(x1 * x1 + x2 * x2) * inv_si - math.log(sigma_int * sigma_int)
+    d1 = e1 - y1
+    d2 = e2 - y2
+    log_n = -(d1 * d1 + d2 * d2) * inv_sn - np.log(sigma_n * sigma_n)
+    val = log_q1 + log_n - _logaddexp(log_q1, log_n - log_detm)
+    out = (x1 * x1 + x2 * x2 >= 1.0) | (y1 * y1 + y2 * y2 >= 1.0)
+    return val - OUTSIDE * out
+
+
+@njit(inline=True)
+def mis_log_constant(log_trunc):
+    """The near-critical rule's constants: Gauss–Hermite's 1/π, the integrand's second 1/(2π)
+    (the proposals' own normalisations cancel against the integrand's), the truncation."""
+    return -math.log(math.pi) - LOG_2PI - log_trunc
 
 
 @njit(inline=True)
@@ -295,13 +350,12 @@ def quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, c
     code for all): a Python loop over the nodes only.
 
     1, 2: Gauss–Hermite under the product proposal (the source prior where every node falls
-    outside the unit disk). 3, the edge rule: Gauss–Legendre in polar coordinates of the
-    source plane over the box of :func:`edge_box`, whose outer edge is the unit circle, so p_s's
-    cut is the domain's boundary, not a jump inside it. 4, near a critical curve the product
-    proposal swings with the de-lensed shape (a change of g of 1e-11 moved one galaxy's ln p
-    by 257), so the larger of two estimates continuous in g is kept: Gauss–Hermite of order
-    ORDERS[-1] over the source prior, and over the noise in the image plane of the noise-free
-    density.
+    outside the unit disk). 3, the edge rule: Gauss–Legendre in polar ε coordinates of the
+    image plane over the box of :func:`edge_box` about χ_obs, whose outer edge is the unit
+    circle (:func:`edge_node_log_integrand`). 4, near a critical curve the product proposal
+    swings with the de-lensed shape (a change of g of 1e-11 moved one galaxy's ln p by 257), so
+    two proposals that do not depend on it are combined by the balance heuristic
+    (:func:`mis_node`), Gauss–Hermite of order ORDERS[-1] over each.
     """
     si = math.sqrt(sigma_int2)
     sn2 = np.broadcast_to(sigma_n2, e1.shape)
@@ -309,26 +363,23 @@ def quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, c
     inv_si, inv_sn = 0.5 / sigma_int2, 0.5 / sn2
     args = (e1, e2, g1, g2, a)
     if code == 4:
-        prior = _gauss_hermite(*args, zero, zero, zero + si, zero, zero + si, sigma_int2, sn2,
-                               log_trunc, GH_NODES[-1], GH_LOGW[-1])  # fmt: skip
         nodes, logw, sn = GH_NODES[-1], GH_LOGW[-1], np.sqrt(sn2)
-        img = _lse(np.stack([
-            logw[i] + logw[j] + image_node_log_density(nodes[i], nodes[j], *args, sn, inv_si)
-            for i in range(nodes.size) for j in range(nodes.size)
-        ])) + image_log_constant(sigma_int2, log_trunc)  # fmt: skip
-        return np.maximum(prior, img)
-    s1, s2, m11, m12, m21, m22 = delens_matrix(*args)
-    mu1, mu2, l11, l21, l22 = proposal(s1, s2, m11, m12, m21, m22, sigma_int2, sn2)
+        return _lse(np.stack([
+            logw[i] + logw[j] + mis_node(nodes[i], nodes[j], *args, si, sn, image)
+            for image in (False, True) for i in range(nodes.size) for j in range(nodes.size)
+        ])) + mis_log_constant(log_trunc)  # fmt: skip
     if code == 3:
-        r_lo, r_hi, phi0, dphi = edge_box(mu1, mu2, l11, l21, l22)
+        r_lo, r_hi, phi0, dphi = edge_box(e1, e2, np.sqrt(sn2))
         hr, hp = 0.5 * (r_hi - r_lo), dphi
         vals = np.stack([
-            np.log(GL_WEIGHTS[i] * GL_WEIGHTS[j] * hr * hp) + edge_node_log_integrand(
-                r_lo + hr * (GL_NODES[i] + 1.0), phi0 + hp * GL_NODES[j], *args, inv_si, inv_sn
+            np.log(GL_WEIGHTS[i] * GL_PHI_WEIGHTS[j] * hr * hp) + edge_node_log_integrand(
+                r_lo + hr * (GL_NODES[i] + 1.0), phi0 + hp * GL_PHI_NODES[j], *args, inv_si, inv_sn
             )
-            for i in range(EDGE_ORDER) for j in range(EDGE_ORDER)
+            for i in range(EDGE_ORDER) for j in range(EDGE_ORDER_PHI)
         ])  # fmt: skip
         return _lse(vals) + edge_log_constant(sigma_int2, sn2, log_trunc)
+    s1, s2, m11, m12, m21, m22 = delens_matrix(*args)
+    mu1, mu2, l11, l21, l22 = proposal(s1, s2, m11, m12, m21, m22, sigma_int2, sn2)
     nodes, logw = GH_NODES[code - 1], GH_LOGW[code - 1]
     out = _gauss_hermite(*args, mu1, mu2, l11, l21, l22, sigma_int2, sn2, log_trunc, nodes, logw)
     lost = ~np.isfinite(out)

@@ -79,6 +79,16 @@ def main(dirs: list[str]) -> None:
                     f"   SBC {name:10s} n={s['n']}  {cov}  KS p={s['ks_uniform_p']:.3f}  "
                     f"chi2 p={s['chi2_uniform_p']}"
                 )
+        verdict = sbc.get("verdict")
+        if sbc["prior_draws"] and verdict:
+            for lv, c in verdict["mean_coverage"].items():
+                print(f"   SBC mean {lv}% coverage over parameters {c['fraction']:.3f} ± "
+                      f"{c['error']:.3f} (pull {c['pull']:+.1f}; binomial n = fits "
+                      f"{c['pull_binomial_n_fits']:+.1f})")  # fmt: skip
+            for name, r in verdict["variance_ratios"].items():
+                print(f"   SBC {name:10s} E[var]/E[err^2] {r['ratio']:.3f} ± {r['error']:.3f}")
+            print("   SBC verdict: " + ("PASS" if verdict["passes"] else
+                                       "FAIL: " + "; ".join(verdict["failures"])))  # fmt: skip
         for other, c in a["profile_comparison"].items():
             line = (f"   ln B({c['A']} vs {other}) [{c['kind']}]: n={c['n']}, "
                     f"mean {c['mean_ln_B']:+.2f}")  # fmt: skip

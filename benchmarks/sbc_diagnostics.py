@@ -14,8 +14,9 @@ from (or the prior not the truths' distribution); a pass with a failing SBC poin
 posterior computation. Only parameters with a one-dimensional prior can be conditioned on this
 way (not a circle's x or y).
 
-``wilks`` is sampler-free too: for each realisation it maximises ln L locally from the truth
-(Nelder–Mead in parameters scaled by 1″, 10% of the mass, 0.5 in concentration) and prints the
+``wilks`` is sampler-free too: for each realisation it maximises ln L locally from the truth,
+within the prior's support (Nelder–Mead in parameters scaled by 1″, 10% of the mass, 0.5 in
+concentration), and prints the
 distribution of 2[ln L(max) − ln L(truth)], which for a likelihood that is the simulator's
 density follows χ²_D (mean D; the share beyond χ²_D's 99.9% point 0.1%). ``--source-plane``
 fits the same catalogues with the old noise treatment (σ_n in quadrature with σ_int in the
@@ -188,8 +189,11 @@ def _wilks_one(job: tuple[str, int, bool]) -> float:
     scale = _scales(space, truth)
     at_truth = like(truth)
 
-    def f(z):
-        v = like(truth + z * scale)
+    def f(z):  # within the prior's support: weakly constrained parameters (a sub-halo's c200)
+        theta = truth + z * scale  # otherwise wander far outside it, where Wilks says nothing
+        if not np.isfinite(space.log_prior(theta[None, :])[0]):
+            return 1e300
+        v = like(theta)
         return -v if np.isfinite(v) else 1e300
 
     z = np.zeros(truth.size)

@@ -20,10 +20,11 @@ from bayeswl.simulate import simulate
 from .conftest import REPO
 
 SIGMA_INT = 0.3
-#: |Δ ln p| per galaxy against brute force: |g| ≤ 0.25 (the module's closed form and
-#: quadrature), and |g| ≥ 0.45, where its edge rule and order-8 rule are rough (docstring)
+#: |Δ ln p| per galaxy against brute force: |g| ≤ 0.45, 0.6–0.75, and next to a critical
+#: curve (0.8 ≲ |g| ≲ 1.5), as the module's docstring states
 WEAK_TOL = 3e-3
-ROUGH_TOL = 0.4
+STRONG_TOL = 0.03
+CRITICAL_TOL = 0.3
 
 
 def brute_force_log_density(e_obs, g, sigma_n, sigma_int=SIGMA_INT, n=800):
@@ -76,12 +77,13 @@ def test_delens_matrix_determinant_is_the_exact_forms_jacobian():
 @pytest.mark.parametrize("sigma_n", [0.035, 0.07])
 @pytest.mark.parametrize(
     ("gabs", "tol"), [(0.0, WEAK_TOL), (0.03, WEAK_TOL), (0.1, WEAK_TOL), (0.25, WEAK_TOL),
-                      (0.45, ROUGH_TOL), (0.6, ROUGH_TOL)],
+                      (0.45, WEAK_TOL), (0.6, STRONG_TOL), (0.75, STRONG_TOL),
+                      (0.9, CRITICAL_TOL), (1.05, CRITICAL_TOL), (1.5, CRITICAL_TOL)],
 )  # fmt: skip
 def test_convolved_density_equals_brute_force_integration(gabs, tol, sigma_n):
     """Every method the module chooses (closed form, order-4 and order-8 quadrature, the edge
-    rule) against the brute-force integral: |Δ ln p| ≤ 3e-3 for |g| ≤ 0.25 (most galaxies);
-    for |g| ≥ 0.45 the edge rule and order 8 are rough (documented limits)."""
+    rule, the near-critical rule) against the brute-force integral: |Δ ln p| ≤ 3e-3 for
+    |g| ≤ 0.45 (nearly all galaxies), ≤ 0.03 at 0.6–0.75, ≤ 0.3 next to a critical curve."""
     draws = _draws(gabs, sigma_n, 6, seed=int(1000 * gabs + 1e4 * sigma_n))
     for e_obs, g in draws:
         om = 0.8  # γ and 1 − κ separately: only g = γ/(1 − κ) may matter
@@ -95,6 +97,17 @@ def test_shapes_pushed_out_of_the_unit_disk_keep_their_probability():
         got = float(noise.log_density(e_obs, g, 1.0, SIGMA_INT, 0.05))
         assert np.isfinite(got)
         assert got == pytest.approx(brute_force_log_density(e_obs, g, 0.05), abs=5e-3)
+
+
+def test_density_is_continuous_in_g_next_to_a_critical_curve():
+    """A change of g of 1e-9 changes ln p by < 1e-5 for shapes next to a critical curve (a
+    proposal that follows the de-lensed shape once jumped by 257 there)."""
+    rng = np.random.default_rng(9)
+    for gabs in (0.85, 0.99, 1.0002, 1.01, 1.2):
+        for e_obs, g in _draws(gabs, 0.05, 4, seed=int(1e4 * gabs)):
+            a = noise.log_density(e_obs, g, 1.0, SIGMA_INT, 0.05)
+            b = noise.log_density(e_obs, g * (1 + 1e-9 * rng.uniform()), 1.0, SIGMA_INT, 0.05)
+            assert np.isfinite(a) and abs(float(a - b)) < 1e-5
 
 
 @pytest.mark.parametrize("g", [0.0, 0.2 + 0.1j, -0.5j, 1.3 + 0.4j])

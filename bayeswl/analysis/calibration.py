@@ -69,3 +69,73 @@ def sbc_summary(pits: np.ndarray) -> dict:
         cov["pull"] = (cov["fraction"] - p) / math.sqrt(p * (1 - p) / n)
         out[f"coverage_{round(100 * p)}"] = cov
     return out
+
+
+#: the acceptance of a calibration (issues 25 and 26): every coverage within this many binomial
+#: σ, the mean coverage over parameters too, and E[var]/E[err²] of positions within the band
+PULL_LIMIT = 2.0
+VARIANCE_RATIO_BAND = (0.85, 1.15)
+
+
+def variance_ratio(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> dict:
+    """E[posterior variance] / E[(posterior mean − truth)²] over fits, with its 1σ error by the
+    delta method (1 for calibrated posteriors; < 1: too narrow)."""
+    v = np.asarray(sds, float) ** 2
+    e2 = (np.asarray(means, float) - np.asarray(truths, float)) ** 2
+    ok = np.isfinite(v) & np.isfinite(e2)
+    v, e2 = v[ok], e2[ok]
+    n = v.size
+    if n < 2:
+        return {"ratio": math.nan, "error": math.nan, "n": n}
+    mv, me = v.mean(), e2.mean()
+    r = mv / me
+    cov = np.cov(v, e2)
+    var = r**2 * (cov[0, 0] / mv**2 + cov[1, 1] / me**2 - 2 * cov[0, 1] / (mv * me)) / n
+    return {"ratio": float(r), "error": float(math.sqrt(max(var, 0.0))), "n": n}
+
+
+def sbc_verdict(pits: dict[str, np.ndarray], ratios: dict[str, dict]) -> dict:
+    """Whether a calibration run passes: every coverage at :data:`LEVELS` within
+    :data:`PULL_LIMIT` binomial σ; the mean over parameters of the 68% and of the 95% coverage
+    within it too, its error bootstrapped over fits (a posterior a little too narrow in every
+    parameter fails here though each coverage alone passes); and the variance ratio of
+    every position parameter (``ratios``, :func:`variance_ratio`) within
+    :data:`VARIANCE_RATIO_BAND`. Returns the failures, one line each, and ``passes``."""
+    fails = []
+    summaries = {name: sbc_summary(u) for name, u in pits.items()}
+    for name, s in summaries.items():
+        for p in LEVELS:
+            c = s.get(f"coverage_{round(100 * p)}")
+            if c and abs(c["pull"]) > PULL_LIMIT:
+                fails.append(f"{name} {round(100 * p)}% coverage {c['fraction']:.3f} "
+                             f"({c['pull']:+.1f} sigma)")  # fmt: skip
+    mean_cov = {}
+    u = np.column_stack([np.asarray(v, float) for v in pits.values()]) if pits else None
+    if u is not None:
+        u = u[np.all(np.isfinite(u), axis=1)]
+    for p in (0.68, 0.95):
+        if u is None or len(u) < 2:
+            continue
+        lo_q, hi_q = central_quantiles(p)
+        inside = ((u >= lo_q) & (u <= hi_q)).astype(float)  # (fits, parameters)
+        m = float(inside.mean())
+        # the error of the mean over parameters: a bootstrap over fits, which keeps the
+        # correlation of the parameters within a fit (a binomial error with n = fits, as for
+        # one coverage, could never fail when every single coverage passes)
+        rng = np.random.default_rng(20261217)
+        boot = inside[rng.integers(0, len(u), size=(2000, len(u)))].mean(axis=(1, 2))
+        err = float(boot.std(ddof=1))
+        pull = (m - p) / err if err > 0 else math.nan
+        mean_cov[f"{round(100 * p)}"] = {"fraction": m, "error": err, "pull": pull, "n": len(u),
+                                         "pull_binomial_n_fits":
+                                             (m - p) / math.sqrt(p * (1 - p) / len(u))}  # fmt: skip
+        if not abs(pull) <= PULL_LIMIT:
+            fails.append(f"mean {round(100 * p)}% coverage over parameters {m:.3f} "
+                         f"({pull:+.1f} sigma)")  # fmt: skip
+    lo, hi = VARIANCE_RATIO_BAND
+    for name, r in ratios.items():
+        if not lo <= r["ratio"] <= hi:
+            fails.append(f"{name} E[var]/E[err^2] {r['ratio']:.2f} +- {r['error']:.2f} "
+                         f"outside {lo}-{hi}")  # fmt: skip
+    return {"passes": not fails, "failures": fails, "mean_coverage": mean_cov,
+            "variance_ratios": ratios}  # fmt: skip

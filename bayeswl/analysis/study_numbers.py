@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..estimators import ESTIMATORS
+from ..estimators import ESTIMATORS, weighted_mean_std
 from ..profiles import get_profile
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
-from .calibration import coverage, pit, sbc_summary
+from .calibration import coverage, pit, sbc_summary, sbc_verdict, variance_ratio
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
 from .offsets import DIRECTIONS, posterior_offsets
@@ -63,6 +63,17 @@ def collect(store) -> list[dict]:
                         strict=True,
                     )
                 ),  # fmt: skip
+                "moments": dict(
+                    zip(
+                        res.param_names,
+                        zip(
+                            *map(np.ravel, weighted_mean_std(res.samples["params"], res.weights())),
+                            strict=True,
+                        ),
+                        strict=True,
+                    )
+                ),  # fmt: skip
+                "truth_vector": dict(zip(res.param_names, map(float, res.truth), strict=True)),
                 "calibration_run": bool(res.provenance.get("calibration_run", False)),
                 "ncall": int(res.attrs["ncall"]),
                 "runtime_s": float(res.attrs["runtime_s"]),
@@ -235,9 +246,19 @@ def _sbc(rows) -> dict:
     SBC proper) or fixed by the study (coverage then over-states for prior-dominated parameters).
     """
     names = list(rows[0]["pit"]) if rows else []
+    pits = {n: np.array([r["pit"].get(n, math.nan) for r in rows]) for n in names}
+    ratios = {
+        n: variance_ratio(
+            [r["moments"][n][0] for r in rows], [r["moments"][n][1] for r in rows],
+            [r["truth_vector"][n] for r in rows],
+        )
+        for n in names
+        if n.split(".")[-1] in ("x", "y")
+    }  # fmt: skip
     return {
         "prior_draws": bool(rows) and all(r["calibration_run"] for r in rows),
-        "parameters": {n: sbc_summary([r["pit"].get(n, math.nan) for r in rows]) for n in names},
+        "parameters": {n: sbc_summary(u) for n, u in pits.items()},
+        "verdict": sbc_verdict(pits, ratios) if rows else None,
     }
 
 

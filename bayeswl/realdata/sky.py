@@ -35,7 +35,7 @@ class ColumnMap(BaseModel):
     dec: str = "dec"
     e1: str = "e1"
     e2: str = "e2"
-    sigma_e: str | None = None  # per-component shape-measurement error (added to σ_int)
+    sigma_e: str | None = None  # per-component measurement noise (exact form: convolved)
     weight: str | None = None  # inverse total variance 1/σ² (instead of sigma_e)
     z: str | None = None  # photometric or spectroscopic redshift
     member: str | None = None  # boolean cluster-member flag

@@ -579,7 +579,29 @@ def _sbc_section(a, report, figs, summ) -> list[tuple]:
             ),
         ),
         ("img", ("sbc_ranks.png", "Rank (PIT) histograms; grey: 95% band of a flat histogram.")),
+        *_sbc_verdict_blocks(sbc),
     ]
+
+
+def _sbc_verdict_blocks(sbc) -> list[tuple]:
+    """The acceptance of a calibration run (bayeswl.analysis.calibration.sbc_verdict): the mean
+    coverage over parameters, the position variance ratios, pass or the failures."""
+    v = sbc.get("verdict")
+    if not sbc["prior_draws"] or not v:
+        return []
+    rows = [[f"mean {lv}% coverage over parameters", f"{c['fraction']:.3f} ± {c['error']:.3f}",
+             f"{c['pull']:+.1f}σ"] for lv, c in v["mean_coverage"].items()]  # fmt: skip
+    rows += [[f"{n}: E[posterior variance] / E[(mean − truth)²]",
+              f"{r['ratio']:.3f} ± {r['error']:.3f}", "0.85–1.15"]
+             for n, r in v["variance_ratios"].items()]  # fmt: skip
+    verdict = "passes" if v["passes"] else "fails: " + "; ".join(v["failures"])
+    return [
+        ("table", ("the calibration criteria (docs/calibration.md): every coverage and the mean "
+                   "over parameters within 2σ (the mean's error bootstrapped over fits), "
+                   "position variance ratios within 0.85–1.15",
+                   ["criterion", "value", "pull or band"], rows)),
+        ("p", f"This calibration run {verdict}."),
+    ]  # fmt: skip
 
 
 #: the report, section by section: each a function of (analysis, report dict, figures, arviz
