@@ -129,3 +129,24 @@ def test_likelihood_is_the_simulators_density(run_file):
         assert s["ks_uniform_p"] > 1e-3, (run_file, name, s)
         for level in ("coverage_50", "coverage_68", "coverage_95"):
             assert abs(s[level]["pull"]) < 3, (run_file, name, level, s[level])
+
+
+def test_noisy_likelihood_ratio_against_the_noise_free_control():
+    """Sampler-free, on realistic catalogues (runs/sbc_nfw_noise_pz_paper_range.yaml: noise 0.05,
+    Smail p(z), |e| >= 1 kept): over its first 16 realisations 2[ln L(max) − ln L(truth)] of the
+    noise-convolved likelihood has a mean within 2.5 of its noise-free control on the same
+    truths (docs/calibration.md, 60 realisations: 9.72 against 9.61; the old source-plane
+    treatment 13.52), and no catalogue beyond χ²₈'s 99.9% point (26.1)."""
+    import sys
+
+    from scipy import stats
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from sbc_diagnostics import _wilks_one
+
+    noisy = str(REPO / "runs/sbc_nfw_noise_pz_paper_range.yaml")
+    control = str(REPO / "runs/sbc_nfw_paper_range.yaml")
+    new = np.array([_wilks_one((noisy, k, False)) for k in range(16)])
+    ref = np.array([_wilks_one((control, k, False)) for k in range(16)])
+    assert new.max() < stats.chi2(8).ppf(0.999)
+    assert new.mean() < ref.mean() + 2.5, (new.mean(), ref.mean())
