@@ -130,8 +130,8 @@ class ShearLikelihood:
         self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
         sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
         self._inv_s2 = 1.0 / sig**2
-        self._sn2 = np.broadcast_to(np.asarray(self.sigma_noise, dtype=float), self.x.shape) ** 2
-        self.noisy = self.form == "exact" and bool(np.any(self._sn2 > 0))
+        sn = np.broadcast_to(np.asarray(self.sigma_noise, dtype=float), self.x.shape)
+        self.noisy = self.form == "exact" and bool(np.any(sn > 0))
         if self.noisy:
             if np.ndim(self.sigma) != 0:
                 raise BayeswlInputError(
@@ -140,11 +140,10 @@ class ShearLikelihood:
                     key="likelihood.sigma_int",
                     value=str(np.shape(self.sigma)),
                 )
-            self._sn2 = np.ascontiguousarray(self._sn2)
+            self._sn = np.ascontiguousarray(sn)
             si = float(self.sigma)
-            self.log_norm = -self.x.size * (
-                math.log(2.0 * math.pi * si * si) + noise.log_truncation(si)
-            )
+            self._log_trunc = noise.log_truncation(si)
+            self.log_norm = -self.x.size * (math.log(2.0 * math.pi * si * si) + self._log_trunc)
         else:
             self.log_norm = log_normalisation(self.sigma, self.e, self.form)
         self._step = chunk_size(self.x.size)
@@ -158,7 +157,7 @@ class ShearLikelihood:
         om = 1.0 - kappa
         if self.noisy:  # log_norm holds the constants of every galaxy's density
             sigma_int = float(self.sigma)
-            dens = noise.log_density(self.e, gamma, om, sigma_int, np.sqrt(self._sn2))
+            dens = noise.log_density(self.e, gamma, om, sigma_int, self._sn)
             return np.sum(dens, axis=1) - self.log_norm
         g1, g2 = gamma.real, gamma.imag
         n1, n2, den = transform_components(self._e1, self._e2, g1, g2, om, -1.0)
@@ -462,9 +461,6 @@ class CompiledLikelihood(ShearLikelihood):
                 )
             )
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
-        if self.noisy:
-            self._log_trunc = noise.log_truncation(float(self.sigma))
-            self._sn = np.ascontiguousarray(np.sqrt(self._sn2))
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         kappa, g1, g2 = np.zeros((3, t.shape[0], self.x.size))

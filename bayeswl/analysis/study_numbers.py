@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..estimators import ESTIMATORS, weighted_mean_std
+from ..estimators import ESTIMATORS
 from ..profiles import get_profile
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
@@ -63,16 +63,12 @@ def collect(store) -> list[dict]:
                         strict=True,
                     )
                 ),  # fmt: skip
-                "moments": dict(
-                    zip(
-                        res.param_names,
-                        zip(
-                            *map(np.ravel, weighted_mean_std(res.samples["params"], res.weights())),
-                            strict=True,
-                        ),
-                        strict=True,
+                "moments": {
+                    name: (float(m), float(sd))
+                    for name, m, sd in zip(
+                        res.param_names, res.estimates["mean"], res.estimates["std"], strict=True
                     )
-                ),  # fmt: skip
+                },
                 "truth_vector": dict(zip(res.param_names, map(float, res.truth), strict=True)),
                 "calibration_run": bool(res.provenance.get("calibration_run", False)),
                 "ncall": int(res.attrs["ncall"]),
