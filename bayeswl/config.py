@@ -19,6 +19,7 @@ from .cosmology import make_cosmology
 from .errors import BayeswlInputError
 from .priors import Circle, Fixed, Prior, Statement, parse_prior, prior_text
 from .profiles import get_profile
+from .regions import Region, parse_region
 from .units import to_value
 
 MACCIO08 = "maccio08"
@@ -369,12 +370,29 @@ class LikelihoodSpec(_Strict):
     sigma_shape: float = Field(0.0, ge=0, lt=1)
     z_source: float | Literal["per_galaxy"] = 1.0
     exclude_members: bool = False
+    #: galaxies inside any of these regions are left out: ``circle(x, y, r_min)`` (the strong-
+    #: lensing core about an X-ray peak or a BCG) or ``polygon(x1, y1, ...)`` (a mask), arcsec
+    #: in the catalogue's frame (bayeswl.regions); default none
+    exclude_regions: tuple[str, ...] = ()
     #: use a catalogue's per-galaxy ``sigma_e`` (added to sigma_int) or ``sigma_total`` columns
     use_shape_errors: bool = True
+
+    @field_validator("exclude_regions", mode="before")
+    @classmethod
+    def _regions(cls, v):
+        if isinstance(v, str):
+            v = [v]
+        if not isinstance(v, list | tuple):
+            raise ValueError("expected a list of circle(x, y, r_min) or polygon(...) regions")
+        return tuple(str(parse_region(r)) for r in v)
 
     @property
     def sigma(self) -> float:
         return float(np.hypot(self.sigma_int, self.sigma_shape))
+
+    @property
+    def regions(self) -> tuple[Region, ...]:
+        return tuple(parse_region(r) for r in self.exclude_regions)
 
 
 def queue_for_live_set(queue_size: int, nlive: int) -> int:
@@ -403,6 +421,9 @@ def fit_queue_to_live_set(sampler: dict, wanted: dict) -> None:
 
 
 class SamplerSpec(_Strict):
+    #: dynesty (bayeswl.sampling) or nautilus (bayeswl.sampling_nautilus; reads nlive, n_eff,
+    #: f_live, n_networks and seed, the other settings are dynesty's)
+    engine: Literal["dynesty", "nautilus"] = "dynesty"
     method: Literal["static", "dynamic"] = "static"
     nlive: int = Field(200, ge=10, le=100_000)
     bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
@@ -418,6 +439,11 @@ class SamplerSpec(_Strict):
     maxbatch: int | None = Field(None, ge=0, description="dynamic: number of batches")
     pfrac: float = Field(0.8, ge=0, le=1, description="dynamic: posterior share of the weight")
     maxcall: int | None = Field(None, ge=1)
+    n_eff: int = Field(10_000, ge=100, description="nautilus: effective posterior samples wanted")
+    f_live: float = Field(
+        0.01, gt=0, lt=1, description="nautilus: evidence share left in the live set"
+    )
+    n_networks: int = Field(4, ge=1, description="nautilus: networks per bound")
     seed: int = Field(0, ge=0)
     checkpoint_every: float = Field(60.0, gt=0, description="seconds")
 

@@ -97,9 +97,14 @@ def fit_catalogue(
     volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
     ckpt = None
     if out is not None:
-        ckpt = Path(out).with_name(Path(out).name + ".ckpt")
+        # nautilus keeps its checkpoint as HDF5 and wants the suffix
+        suffix = ".ckpt.h5" if settings.engine == "nautilus" else ".ckpt"
+        ckpt = Path(out).with_name(Path(out).name + suffix)
         resume = _check_resume(ckpt, fingerprint(model, loglike, settings), resume)
-    run = run_nested(
+    engine = run_nested
+    if settings.engine == "nautilus":  # imported only when used (it loads scikit-learn)
+        from .sampling_nautilus import run_nautilus as engine
+    run = engine(
         loglike,
         PriorTransform(space),
         space.ndim,
@@ -117,6 +122,7 @@ def fit_catalogue(
     prov = {
         "bayeswl_version": __version__,
         "dynesty_version": run.dynesty_version,
+        "sampler_engine": run.engine,
         "numpy_version": np.__version__,
         "model_yaml": model.text,
         "catalogue_path": str(catalogue_path or ""),

@@ -40,6 +40,7 @@ from .lensing import (
     transform_components,
 )
 from .model import ModelSpace
+from .regions import excluded
 
 #: the likelihood forms a model may ask for (``likelihood.form``)
 FORMS = ("exact", "option7")
@@ -506,6 +507,17 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
     use = np.ones(len(table), dtype=bool)
     if spec.exclude_members and "member" in table.colnames:
         use &= ~np.asarray(table["member"], dtype=bool)
+    if spec.exclude_regions:
+        xy = (np.asarray(table[c], dtype=float) for c in ("x", "y"))
+        inside = excluded(spec.regions, *xy)
+        use &= ~inside
+        if not use.any():
+            raise BayeswlInputError(
+                f"the excluded regions leave no galaxy ({int(inside.sum())} inside them)",
+                source=space.config.source,
+                key="likelihood.exclude_regions",
+                value=", ".join(spec.exclude_regions),
+            )
     x = np.ascontiguousarray(np.asarray(table["x"], dtype=float)[use])
     y = np.ascontiguousarray(np.asarray(table["y"], dtype=float)[use])
     e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]

@@ -69,7 +69,7 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     (
         "provenance",
         "group",
-        "attributes: bayeswl_version, dynesty_version, numpy_version, "
+        "attributes: bayeswl_version, dynesty_version, sampler_engine, numpy_version, "
         "model_yaml, catalogue_path, catalogue_sha256, sampler_seed, catalogue_seed, realisation, "
         "truth_json (every halo of the simulated field), sampler_json, created",
     ),

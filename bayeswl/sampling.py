@@ -30,7 +30,12 @@ import dynesty.bounding
 import dynesty.sampler
 import dynesty.utils
 import numpy as np
-from dynesty.internal_samplers import RWalkSampler, SamplerReturn, UnitCubeSampler
+from dynesty.internal_samplers import (
+    RWalkSampler,
+    SamplerReturn,
+    UniformBoundSampler,
+    UnitCubeSampler,
+)
 from dynesty.utils import get_random_generator
 
 from .config import SamplerSpec
@@ -58,6 +63,7 @@ class NestedRun:
     method: str
     settings: dict[str, Any]
     dynesty_version: str = dynesty.__version__
+    engine: str = f"dynesty {dynesty.__version__}"  # the engine that ran, with its version
 
     def weights(self) -> np.ndarray:
         """Normalised importance weights of the samples."""
@@ -94,21 +100,23 @@ class _SharesModel:
         return args
 
 
-class BatchedUnitCube(_SharesModel, UnitCubeSampler):
-    """dynesty's sampling of the whole unit cube (its phase before the first bound update),
-    for a whole proposal queue in batched calls.
+class _BatchedRejection(_SharesModel):
+    """Rejection sampling of {ln L > ln L*} for a whole proposal queue in batched calls.
 
-    dynesty draws one uniform point at a time until one beats ln L*; here candidates for all
-    ``queue_size`` requests are drawn together and evaluated in one ``transform.batch`` and one
-    ``loglike.batch`` call, and the first ``queue_size`` that beat ln L* are the new points:
-    i.i.d. uniform in {ln L > ln L*}, as dynesty's. The batch size follows the acceptance of
-    the previous batch. ``ncalls`` counts every evaluation (those after the last accepted point
-    go to it).
+    dynesty draws one candidate at a time until one beats ln L*; here candidates for all
+    ``queue_size`` requests are drawn together (:meth:`_propose`) and evaluated in one
+    ``transform.batch`` and one ``loglike.batch`` call, and the first ``queue_size`` that beat
+    ln L* are the new points: i.i.d. uniform in {ln L > ln L*} ∩ (the proposal's support), as
+    dynesty's. The batch size follows the acceptance of the previous batch. ``ncalls`` counts
+    every evaluation (those after the last accepted point go to it).
     """
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.acceptance = 0.5
+
+    def _propose(self, m: int, rng: np.random.Generator) -> np.ndarray:
+        raise NotImplementedError
 
     def _queue(self, loglstar, points, axes, rng):
         q = len(points)
@@ -117,11 +125,12 @@ class BatchedUnitCube(_SharesModel, UnitCubeSampler):
         while len(logls) < q:
             want = q - len(logls)
             m = int(min(np.ceil(1.2 * want / self.acceptance), 100 * q))
-            u = rng.random((m, self.ndim))
+            u = self._propose(m, rng)  # m drawn, len(u) <= m of them worth a likelihood call
             v = self.transform.batch(u)
             logl = np.asarray(self.loglike.batch(v), dtype=float)
             good = np.flatnonzero(logl > loglstar)
             self.acceptance = max(len(good), 1) / m
+            m = len(u)
             last = -1
             for i in good[:want]:
                 us.append(u[i])
@@ -143,6 +152,60 @@ class BatchedUnitCube(_SharesModel, UnitCubeSampler):
             )
             for u, v, logl, n in zip(us, vs, logls, calls, strict=True)
         ]
+
+
+class BatchedUnitCube(_BatchedRejection, UnitCubeSampler):
+    """dynesty's sampling of the whole unit cube (its phase before the first bound update),
+    for a whole proposal queue in batched calls (:class:`_BatchedRejection`)."""
+
+    def _propose(self, m, rng):
+        return rng.random((m, self.ndim))
+
+
+class BatchedUniformBound(_BatchedRejection, UniformBoundSampler):
+    """dynesty's ``sample: unif`` (uniform within the bound, kept where ln L > ln L*) for a
+    whole proposal queue in batched calls (:class:`_BatchedRejection`).
+
+    Its correctness does not rest on a chain's mixing, only on the bound enclosing the
+    likelihood contour (dynesty bootstraps the bound's enlargement for this sampler), which is
+    why the reference posteriors use it. Candidates in a multi-ellipsoid bound are drawn as
+    dynesty's ``MultiEllipsoid.sample`` draws them (an ellipsoid by volume, a uniform point in
+    it, kept with probability 1/q where q ellipsoids contain it), vectorised; those outside the
+    unit cube are dropped before any likelihood call.
+    """
+
+    def prepare_sampler(self, loglstar=None, points=None, axes=None, seeds=None, **kw):
+        ns = kw["nested_sampler"]
+        self.bound = ns.bound
+        self.ndim, self.ncdim = ns.ndim, ns.ncdim
+        if ns.bound.need_centers:
+            self.bound.ctrs = ns.live_u[:, : ns.ncdim]
+        return super().prepare_sampler(loglstar, points, axes, seeds)
+
+    def _propose(self, m, rng):
+        nc = self.ncdim
+        bound = self.bound
+        if type(bound) is dynesty.bounding.MultiEllipsoid:
+            probs = np.exp(bound.logvol_ells - bound.logvol)
+            idx = np.minimum(np.searchsorted(np.cumsum(probs), rng.random(m)), probs.size - 1)
+            z = rng.standard_normal((m, nc))
+            z *= (rng.random(m) ** (1.0 / nc) / np.linalg.norm(z, axis=1))[:, None]
+            x = np.empty((m, nc))
+            for a in np.unique(idx):  # one matrix product per ellipsoid
+                sel = idx == a
+                x[sel] = bound.ctrs[a] + z[sel] @ bound.ells[a].axes.T
+            x = x[np.all((x > 0.0) & (x < 1.0), axis=1)]  # before the costlier overlap count
+            n_in = np.zeros(len(x))
+            for a in range(bound.nells):
+                d = x - bound.ctrs[a]
+                n_in += np.sum((d @ bound.ams[a]) * d, axis=1) < 1.0
+            x = x[rng.random(len(x)) < 1.0 / np.maximum(n_in, 1.0)]  # 0 only by rounding
+        else:
+            x = np.asarray(bound.samples(m, rstate=rng)).reshape(m, nc)
+            x = x[np.all((x > 0.0) & (x < 1.0), axis=1)]
+        if nc < self.ndim:
+            x = np.concatenate([x, rng.random((len(x), self.ndim - nc))], axis=1)
+        return x
 
 
 class BatchedRandomWalk(_SharesModel, RWalkSampler):
@@ -380,10 +443,18 @@ def _sampler_kwargs(spec: SamplerSpec, loglike=None, prior_transform=None) -> di
         and hasattr(loglike, "batch")
         and hasattr(prior_transform, "batch")
     )
+    batched_unif = (
+        kw["sample"] == "unif"
+        and queue > 1
+        and hasattr(loglike, "batch")
+        and hasattr(prior_transform, "batch")
+    )
     if batched:
         kw["sample"] = BatchedRandomWalk(
             walks=spec.walks or RWALK_DEFAULT_WALKS, loglike=loglike, transform=prior_transform
         )
+    elif batched_unif:
+        kw["sample"] = BatchedUniformBound(loglike=loglike, transform=prior_transform)
     if queue > 1:
         kw["pool"] = _InProcessPool(queue)
         kw["queue_size"] = queue

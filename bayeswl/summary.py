@@ -8,14 +8,17 @@ from pathlib import Path
 import numpy as np
 
 from .analysis.evidence import bayes_factor, wording
+from .analysis.modes import posterior_modes
 from .analysis.offsets import halo_offsets
 from .estimators import ESTIMATORS
 from .results import FitResult, load_result
 
 
 def summarise(res: FitResult) -> dict:
-    """``logz``, ``logzerr``, ``ncall``, ``params`` → {name: {ml, map, mean, median, std, truth}},
+    """``logz``, ``logzerr``, ``ncall``, ``params`` → {name: {ml, map, mean, median, std, truth,
+    ci68, ci95, modes: {n, weights}}} (:func:`~bayeswl.analysis.modes.count_modes`),
     ``offsets`` → {halo: {estimator: {radial, tangential}}} [arcsec]."""
+    modes = posterior_modes(res.param_names, res.samples["params"], res.weights())
     params = {}
     for j, n in enumerate(res.param_names):
         entry = {k: float(res.estimates[k][j]) for k in (*ESTIMATORS, "std")}
@@ -23,6 +26,7 @@ def summarise(res: FitResult) -> dict:
         entry["truth"] = None if math.isnan(t) else t
         entry["ci68"] = [float(v) for v in res.estimates["ci68"][j]]
         entry["ci95"] = [float(v) for v in res.estimates["ci95"][j]]
+        entry["modes"] = modes[n]
         params[n] = entry
     truth = res.truth_fields()
     est = {
@@ -65,6 +69,12 @@ def format_summary(s: dict) -> str:
             f"{n:<12}{e['ml']:>12.4g}{e['map']:>12.4g}{e['mean']:>12.4g}"
             f"{e['median']:>12.4g}{e['std']:>11.3g}{t:>12}"
         )
+    for n, e in s["params"].items():
+        m = e.get("modes") or {"n": 1}
+        if m["n"] > 1:
+            shares = ", ".join(f"{w:.2f}" for w in m["weights"])
+            lines.append(f"{n}: {m['n']} modes in its marginal (weights {shares}): the mean and "
+                         "std describe them together")  # fmt: skip
     for halo, by in s["offsets"].items():
         parts = ", ".join(
             f"{k} ({v['radial']:+.2f}, {v['tangential']:+.2f})" for k, v in by.items()

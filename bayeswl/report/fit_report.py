@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.modes import posterior_modes
 from ..catalogue import plain
 from ..results import FitResult, load_result
 from . import figures
@@ -53,6 +54,7 @@ def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
 
 def _parameter_table(res: FitResult) -> list[dict]:
     rows = []
+    modes = posterior_modes(res.param_names, res.samples["params"], res.weights())
     for j, name in enumerate(res.param_names):
         scale, label = figures.display_scale(name)
         e = res.estimates
@@ -66,6 +68,7 @@ def _parameter_table(res: FitResult) -> list[dict]:
                 "ci68": [float(v) / scale for v in e["ci68"][j]],
                 "ci95": [float(v) / scale for v in e["ci95"][j]],
                 "truth": float(res.truth[j]) / scale if np.isfinite(res.truth[j]) else None,
+                "modes": modes[name],
             }
         )
     return rows
@@ -85,6 +88,13 @@ def _sky_rows(res: FitResult) -> list[dict]:
         for j, k in enumerate(res.sky["estimators"])
         if k in ("ml", "mean", "median")
     ]
+
+
+def _modes_cell(m: dict) -> str:
+    """'1', or '2 (0.71, 0.29)': the modes of the marginal and their weights."""
+    if m["n"] == 1:
+        return "1"
+    return f"{m['n']} (" + ", ".join(f"{w:.2f}" for w in m["weights"]) + ")"
 
 
 def _g(v) -> str:
@@ -115,7 +125,7 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
             "table",
             (
                 "estimates and central credible intervals (masses in 10¹⁴ M☉)",
-                ["parameter", "ML", "mean ± std", "median", "68%", "95%", "truth"],
+                ["parameter", "ML", "mean ± std", "median", "68%", "95%", "truth", "modes"],
                 [
                     [
                         r["parameter"],
@@ -125,6 +135,7 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
                         f"[{_g(r['ci68'][0])}, {_g(r['ci68'][1])}]",
                         f"[{_g(r['ci95'][0])}, {_g(r['ci95'][1])}]",
                         _g(r["truth"]),
+                        _modes_cell(r["modes"]),
                     ]
                     for r in report["parameters"]
                 ],  # fmt: skip
