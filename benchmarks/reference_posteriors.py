@@ -1,16 +1,20 @@
 """Reference posteriors for the worst fits of a calibration run, and the run compared with them.
 
     .venv/bin/python benchmarks/reference_posteriors.py fit RUN RUNDIR REFDIR [--n 30]
-        [--nlive 500] [--workers 2]
+        [--nlive 1000] [--workers 2] [--engine nautilus|unif]
     .venv/bin/python benchmarks/reference_posteriors.py compare RUN RUNDIR REFDIR
 
 ``fit`` ranks the finished fits of RUNDIR (a ``bayeswl batch`` directory of the calibration run
 file RUN) by how far the truth lies in its posterior's tails (the largest |PIT − ½| over the
 parameters), and re-fits the ``--n`` worst catalogues (the same catalogue, simulated again from
-its seeds) with the reference sampler: dynesty ``sample: unif`` (uniform in the bootstrapped
-multi-ellipsoid bound, batched: :class:`bayeswl.sampling.BatchedUniformBound`) with ``--nlive``
-live points and dlogz 0.1, so its correctness rests on the bound enclosing the likelihood
-contour, not on a chain's mixing. Each reference result goes to REFDIR/rNNNN.h5 (a fit result
+its seeds) with a reference sampler whose correctness does not rest on a chain's mixing:
+``--engine nautilus`` (default: importance sampling under neural-network bounds, every
+evaluation kept with its weight; ``--nlive`` live points, 10 000 effective samples) or
+``--engine unif``: dynesty ``sample: unif`` (uniform in the bootstrapped multi-ellipsoid bound,
+batched: :class:`bayeswl.sampling.BatchedUniformBound`) with dlogz 0.1. unif is exact given its
+bound, but on the multimodal posteriors of low-mass main halos the bootstrapped bound grows so
+much that its efficiency falls to 1e-4 (>27 million likelihood calls for one fit), so nautilus
+is the practical reference there. Each reference result goes to REFDIR/rNNNN.h5 (a fit result
 like any other). ``compare`` prints, per parameter, the median and the 10-90% range over the
 reference catalogues of σ(run)/σ(reference), the median KS distance against the distance
 expected by chance, the mean shift in reference σ, the catalogues whose number of modes differs,
@@ -21,6 +25,7 @@ the check: a calibrated posterior puts the truth of a fit chosen for its tails l
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -36,7 +41,11 @@ from bayeswl.config import field_from_dict, model_from_dict
 from bayeswl.results import load_result
 from bayeswl.simulate import simulate
 
-REFERENCE_SAMPLER = {"sample": "unif", "dlogz": 0.1}
+#: the reference samplers: dynesty's uniform sampling in the bootstrapped bound, or nautilus
+REFERENCE_SAMPLERS = {
+    "unif": {"sample": "unif", "dlogz": 0.1},
+    "nautilus": {"engine": "nautilus", "n_eff": 10_000, "n_networks": 4},
+}
 
 
 def finished(run_path: str, run_dir: str) -> list[tuple[int, Path]]:
@@ -61,10 +70,10 @@ def worst(run_path: str, run_dir: str, n: int) -> list[int]:
     return [k for _, k in sorted(scores, reverse=True)[:n]]
 
 
-def _fit_one(job: tuple[str, int, int, str]) -> str:
+def _fit_one(job: tuple[str, int, int, str, str]) -> str:
     from bayeswl.fit import fit_catalogue
 
-    run_path, k, nlive, ref_dir = job
+    run_path, k, nlive, ref_dir, engine = job
     pin_threads()
     run = load_run(run_path)
     task = next(t for t in make_tasks(run) if t.realisation == k)
@@ -72,7 +81,7 @@ def _fit_one(job: tuple[str, int, int, str]) -> str:
     table = simulate(field_from_dict(payload["field"], source=run.source), k)
     d = deep_merge(
         run.model_dict(task.model, table.meta["truth"]),
-        {"sampler": {**REFERENCE_SAMPLER, "nlive": nlive}},
+        {"sampler": {**REFERENCE_SAMPLERS[engine], "nlive": nlive}},
     )
     model = model_from_dict(d, source=f"{run_path} [reference]")
     out = Path(ref_dir) / f"r{k:04d}.h5"
@@ -80,10 +89,12 @@ def _fit_one(job: tuple[str, int, int, str]) -> str:
     return f"r{k:04d}: ncall {res.attrs['ncall']}, {res.attrs['runtime_s']:.0f} s CPU"
 
 
-def fit(run_path: str, run_dir: str, ref_dir: str, n: int, nlive: int, workers: int) -> None:
+def fit(
+    run_path: str, run_dir: str, ref_dir: str, n: int, nlive: int, workers: int, engine: str
+) -> None:
     Path(ref_dir).mkdir(parents=True, exist_ok=True)
     todo = [k for k in worst(run_path, run_dir, n) if not (Path(ref_dir) / f"r{k:04d}.h5").exists()]
-    jobs = [(run_path, k, nlive, ref_dir) for k in todo]
+    jobs = [(run_path, k, nlive, ref_dir, engine) for k in todo]
     with ProcessPoolExecutor(workers) as pool:
         for line in pool.map(_fit_one, jobs):
             print(line, flush=True)
@@ -91,11 +102,14 @@ def fit(run_path: str, run_dir: str, ref_dir: str, n: int, nlive: int, workers: 
 
 def compare(run_path: str, run_dir: str, ref_dir: str) -> None:
     paths = dict(finished(run_path, run_dir))
-    rows, pits_run, pits_ref = [], [], []
+    rows, pits_run, pits_ref, engines = [], [], [], {}
     names = None
-    for ref_path in sorted(Path(ref_dir).glob("r*.h5")):
+    for ref_path in sorted(Path(ref_dir).glob("r[0-9][0-9][0-9][0-9].h5")):
         k = int(ref_path.stem[1:])
         run_res, ref = load_result(paths[k]), load_result(ref_path)
+        engines[k] = f"{ref.provenance.get('sampler_engine', '?')}, nlive " + str(
+            json.loads(ref.provenance["sampler_json"])["nlive"]
+        )
         names = run_res.param_names
         rows.append(
             (k, compare_to_reference(names, run_res.samples["params"], run_res.weights(),
@@ -125,7 +139,7 @@ def compare(run_path: str, run_dir: str, ref_dir: str) -> None:
     for k, r in rows:
         cells = [f"{r[n]['sigma_ratio']:.2f}" + (f"({r[n]['modes']}/{r[n]['ref_modes']})"
                  if r[n]["modes"] != r[n]["ref_modes"] else "") for n in names]  # fmt: skip
-        print(f"  r{k:04d} " + " ".join(cells))
+        print(f"  r{k:04d} " + " ".join(cells) + f"  [{engines[k]}]")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -138,11 +152,12 @@ def main(argv: list[str] | None = None) -> None:
         p.add_argument("run_dir")
         p.add_argument("ref_dir")
     f.add_argument("--n", type=int, default=30)
-    f.add_argument("--nlive", type=int, default=500)
+    f.add_argument("--nlive", type=int, default=1000)
     f.add_argument("--workers", type=int, default=2)
+    f.add_argument("--engine", choices=sorted(REFERENCE_SAMPLERS), default="nautilus")
     a = ap.parse_args(argv)
     if a.cmd == "fit":
-        fit(a.run, a.run_dir, a.ref_dir, a.n, a.nlive, a.workers)
+        fit(a.run, a.run_dir, a.ref_dir, a.n, a.nlive, a.workers, a.engine)
     else:
         compare(a.run, a.run_dir, a.ref_dir)
 

@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py conditional RUN [--realisations N] [--params P,Q]
     .venv/bin/python benchmarks/sbc_diagnostics.py mcmc RUN DIR [--steps 4000]
     .venv/bin/python benchmarks/sbc_diagnostics.py wilks RUN [--realisations N] [--source-plane]
+    .venv/bin/python benchmarks/sbc_diagnostics.py pair RUN A,B [--realisations N] [--dynesty]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -22,6 +23,16 @@ density follows χ²_D (mean D; the share beyond χ²_D's 99.9% point 0.1%). ``-
 fits the same catalogues with the old noise treatment (σ_n in quadrature with σ_int in the
 source plane, galaxies with |e| ≥ 1 left out), for a before/after in one run.
 
+``pair`` is sampler-free as well, one step further than ``conditional``: the posterior of two
+parameters A and B with every other at its truth, on a grid in their unit-cube coordinates
+(300 × 300 over the square, then 600 × 600 over the box that holds its mass: a 400 × 400 grid
+over the square was off by 0.27 in PIT on the thin M–c ridge of a 2×10¹⁴ M☉ halo),
+and the coverage of each one's marginal over the other (the M–c degeneracy of a
+halo: ``main.m200,main.c200``). ``--dynesty`` fits the same two-parameter problem (the others
+fixed at the truth in the model) with the run's own sampler settings, so grid and sampler are
+compared on the same catalogues: a grid that passes where the sampler fails puts the fault in
+the sampler; ``--sampler '{sample: unif, nlive: 500}'`` replaces settings of the model's.
+
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
 started from 64 draws of the fit's own weighted samples, and prints, per parameter, the
@@ -39,6 +50,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
@@ -117,6 +129,94 @@ def conditional_pits(
         for p in names:
             pits[p].append(_conditional_pit(sp, like, truth, sp.names.index(p)))
     return {p: np.array(v) for p, v in pits.items()}
+
+
+PAIR_GRID = 600
+
+
+def _pair_one(job: tuple[str, int, list[str], bool, dict]) -> dict:
+    pin_threads()
+    run_path, k, pair, with_dynesty, sampler = job
+    space, like, truth, _ = task_problem(load_run(run_path), k)
+    cols = [space.names.index(p) for p in pair]
+    lo, hi = np.zeros(2), np.ones(2)
+    for size in (PAIR_GRID // 2, PAIR_GRID):  # the whole square, then the box of its mass
+        ga, gb = (lo[i] + (np.arange(size) + 0.5) / size * (hi[i] - lo[i]) for i in (0, 1))
+        ua, ub = (a.ravel() for a in np.meshgrid(ga, gb, indexing="ij"))
+        cube = np.full((ua.size, space.ndim), 0.5)
+        cube[:, cols[0]], cube[:, cols[1]] = ua, ub
+        vals = space.transform(cube)
+        theta = np.repeat(truth[None], ua.size, axis=0)
+        theta[:, cols] = vals[:, cols]
+        logl = like.batch(theta)
+        w = np.exp(logl - logl.max())
+        w /= w.sum()
+        mass = w > 1e-9 * w.max()
+        for i, u in enumerate((ua, ub)):
+            step = (hi[i] - lo[i]) / size
+            lo[i], hi[i] = max(u[mass].min() - 2 * step, 0.0), min(u[mass].max() + 2 * step, 1.0)
+    out = {"grid": np.array([pit(theta[:, [c]], w, truth[[c]])[0] for c in cols]),
+           "truth": truth[cols]}  # fmt: skip
+    if with_dynesty:
+        out["dynesty"] = _pair_dynesty(run_path, k, pair, sampler)
+    return out
+
+
+def _pair_dynesty(run_path: str, k: int, pair: list[str], sampler: dict) -> np.ndarray:
+    """PITs of the pair from the run's sampler on the model with every other parameter fixed at
+    the truth of realisation k."""
+    from bayeswl.config import model_from_dict
+    from bayeswl.fit import fit_catalogue
+
+    run = load_run(run_path)
+    task = next(t for t in make_tasks(run) if t.realisation == k)
+    payload = task_payload(run, task)
+    table = simulate(field_from_dict(payload["field"], source=run.source), k)
+    d = run.model_dict(task.model, table.meta["truth"])
+    t = table.meta["truth"]
+    for hname, h in d["halos"].items():
+        for par in list(h):
+            if par == "position" and not {f"{hname}.x", f"{hname}.y"} & set(pair):
+                del h["position"]
+                h["x"], h["y"] = float(t[hname]["x"]), float(t[hname]["y"])
+            elif (
+                par not in ("profile", "position")
+                and par in t[hname]
+                and (f"{hname}.{par}" not in pair)
+            ):
+                h[par] = float(t[hname][par])
+    d["statements"] = []
+    d["sampler"] = {**d.get("sampler", {}), **sampler}
+    model = model_from_dict(d, source=f"{run_path} [pair {','.join(pair)}]")
+    res = fit_catalogue(table, model, seed=task.sampler_seed, progress=False)
+    return pit(res.samples["params"], res.weights(), res.truth)
+
+
+def pair(
+    run_path: str, names: list[str], realisations: int | None, with_dynesty: bool, sampler: dict
+) -> None:
+    run = load_run(run_path)
+    n = realisations or run.realisations
+    jobs = [(run_path, k, names, with_dynesty, sampler) for k in range(n)]
+    with ProcessPoolExecutor(2) as pool:
+        rows = list(pool.map(_pair_one, jobs))
+    print(f"== {run_path}: {n} realisations, the posterior of {', '.join(names)} with every other "
+          "parameter at its truth; 50/68/95% (pull), KS p")  # fmt: skip
+    for how in ("grid", "dynesty") if with_dynesty else ("grid",):
+        stack = np.array([r[how] for r in rows])
+        for j, p in enumerate(names):
+            print(coverage_line(f"{p} {how}", stack[:, j]))
+    if with_dynesty:
+        d = np.array([r["dynesty"] - r["grid"] for r in rows])
+        a = np.abs(d)
+        cells = [
+            f"{p} {np.median(a[:, j]):.4f} (max {a[:, j].max():.3f})" for j, p in enumerate(names)
+        ]
+        print("dynesty − grid PIT per realisation: median |Δ| " + ", ".join(cells))
+        for k in np.argsort(-a.max(axis=1))[:5]:
+            r = rows[k]
+            print(f"  r{k:04d} truth {r['truth']}: PIT grid {np.round(r['grid'], 3)}, "
+                  f"dynesty {np.round(r['dynesty'], 3)}")  # fmt: skip
 
 
 def conditional(run_path: str, realisations: int | None, params: list[str] | None) -> None:
@@ -236,6 +336,13 @@ def main() -> None:
     m.add_argument("run")
     m.add_argument("dir")
     m.add_argument("--steps", type=int, default=4000)
+    pr = sub.add_parser("pair")
+    pr.add_argument("run")
+    pr.add_argument("pair", type=lambda s: s.split(","))
+    pr.add_argument("--realisations", type=int)
+    pr.add_argument("--dynesty", action="store_true")
+    pr.add_argument("--sampler", type=yaml.safe_load, default={},
+                    help="sampler settings over the model's (YAML)")  # fmt: skip
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -243,6 +350,8 @@ def main() -> None:
     a = ap.parse_args()
     if a.cmd == "conditional":
         conditional(a.run, a.realisations, a.params)
+    elif a.cmd == "pair":
+        pair(a.run, a.pair, a.realisations, a.dynesty, a.sampler)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -18,8 +18,8 @@ MODE_MIN_WEIGHT = 0.03
 MODE_MIN_DIP = 0.3
 #: KDE bandwidth as a fraction of Scott's rule: small enough to split modes 2σ apart
 MODE_BANDWIDTH = 0.5
-#: weighted draws used for the KDE (its cost grows as n × grid)
-MODE_DRAWS = 4000
+#: at most this many points enter the KDE (a weighted subsample of larger posteriors)
+MODE_POINTS = 20_000
 GRID = 512
 
 
@@ -33,18 +33,24 @@ def _basins(dens: np.ndarray, peaks: np.ndarray) -> list[float]:
 def count_modes(x: np.ndarray, w: np.ndarray, *, seed: int = 0) -> tuple[int, list[float]]:
     """Modes of a weighted 1-D marginal: (how many, their weights, largest first, summing to 1).
 
-    The marginal is smoothed by a Gaussian KDE of :data:`MODE_DRAWS` weighted draws at
-    :data:`MODE_BANDWIDTH` × Scott's bandwidth on a grid; a mode is a peak whose prominence is at
-    least :data:`MODE_MIN_DIP` of its height and whose basin (down to the minima on either side)
-    holds at least :data:`MODE_MIN_WEIGHT`; smaller basins join their neighbours.
+    The marginal is smoothed by a weighted Gaussian KDE at :data:`MODE_BANDWIDTH` × Scott's
+    bandwidth for the weights' effective sample size, on a grid; a mode is a peak whose
+    prominence is at least :data:`MODE_MIN_DIP` of its height and whose basin (down to the
+    minima on either side) holds at least :data:`MODE_MIN_WEIGHT`; smaller basins join their
+    neighbours.
     """
-    rng = np.random.default_rng(seed)
-    draws = x[rng.choice(x.size, size=MODE_DRAWS, p=w)]
-    if np.ptp(draws) == 0:
+    keep = w > 0
+    x, w = x[keep], w[keep] / w[keep].sum()
+    if np.ptp(x) == 0:
         return 1, [1.0]
-    kde = gaussian_kde(draws)
-    kde.set_bandwidth(kde.factor * MODE_BANDWIDTH)
-    dens = kde(np.linspace(draws.min(), draws.max(), GRID))
+    n_eff = 1.0 / np.sum(w**2)
+    if x.size > MODE_POINTS:  # a weighted subsample (the KDE's cost grows as n × grid)
+        pick = np.random.default_rng(seed).choice(x.size, size=MODE_POINTS, p=w)
+        x, w = x[pick], np.full(MODE_POINTS, 1.0 / MODE_POINTS)
+    # Scott's factor for the effective sample size, not for the number of (weighted) points:
+    # a nested-sampling run's few heavy points would otherwise each make a peak
+    kde = gaussian_kde(x, bw_method=MODE_BANDWIDTH * min(n_eff, x.size) ** -0.2, weights=w)
+    dens = kde(np.linspace(x.min(), x.max(), GRID))
     dens /= dens.sum()
     padded = np.r_[0.0, dens, 0.0]
     peaks, props = find_peaks(padded, prominence=0.0)
