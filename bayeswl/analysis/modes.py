@@ -11,6 +11,8 @@ import numpy as np
 from scipy.signal import find_peaks
 from scipy.stats import gaussian_kde
 
+from ..estimators import weighted_quantile
+
 #: a mode is a peak of the smoothed marginal holding at least this share of the weight
 MODE_MIN_WEIGHT = 0.03
 #: ... and whose density falls by at least this fraction of its height before the next peak
@@ -50,7 +52,12 @@ def count_modes(x: np.ndarray, w: np.ndarray, *, seed: int = 0) -> tuple[int, li
     # Scott's factor for the effective sample size, not for the number of (weighted) points:
     # a nested-sampling run's few heavy points would otherwise each make a peak
     kde = gaussian_kde(x, bw_method=MODE_BANDWIDTH * min(n_eff, x.size) ** -0.2, weights=w)
-    dens = kde(np.linspace(x.min(), x.max(), GRID))
+    # the grid spans the posterior's mass, not its samples' range: a nested-sampling run keeps
+    # dead points far out in the prior at negligible weight, and a grid stretched over them is
+    # coarser than the bandwidth (aliasing makes peaks)
+    bw = float(np.sqrt(kde.covariance[0, 0]))
+    lo, hi = weighted_quantile(x, w, np.array([1e-4, 1.0 - 1e-4]))
+    dens = kde(np.linspace(lo - 3 * bw, hi + 3 * bw, GRID))
     dens /= dens.sum()
     padded = np.r_[0.0, dens, 0.0]
     peaks, props = find_peaks(padded, prominence=0.0)
