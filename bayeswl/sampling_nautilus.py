@@ -34,6 +34,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from .config import SamplerSpec
+from .errors import BayeswlInputError
 from .sampling import NestedRun
 
 
@@ -63,17 +64,28 @@ def run_nautilus(
     resumed = resume and checkpoint_file is not None and Path(checkpoint_file).exists()
     if checkpoint_file is not None and not resumed:
         Path(checkpoint_file).unlink(missing_ok=True)
-    sampler = nautilus.Sampler(
-        _identity,
-        cube_loglike,
-        n_dim=ndim,
-        n_live=spec.nlive,
-        n_networks=spec.n_networks,
-        vectorized=True,
-        seed=spec.seed,
-        filepath=None if checkpoint_file is None else str(checkpoint_file),
-        resume=resumed,
-    )
+    try:
+        sampler = nautilus.Sampler(
+            _identity,
+            cube_loglike,
+            n_dim=ndim,
+            n_live=spec.nlive,
+            n_networks=spec.n_networks,
+            vectorized=True,
+            seed=spec.seed,
+            filepath=None if checkpoint_file is None else str(checkpoint_file),
+            resume=resumed,
+        )
+    except (OSError, KeyError, ValueError) as exc:
+        if not resumed:
+            raise
+        # nautilus rewrites its HDF5 checkpoint in place: a run killed while writing leaves it
+        # unreadable
+        raise BayeswlInputError(
+            f"checkpoint unreadable ({type(exc).__name__}: {exc}); it was probably interrupted "
+            "while being written: rerun without --resume",
+            source=str(checkpoint_file),
+        ) from None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         sampler.run(

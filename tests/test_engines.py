@@ -107,3 +107,14 @@ def test_modes_are_counted_with_their_weights():
     pdf = 0.7 * np.exp(-0.5 * (x + 3) ** 2) + 0.3 * np.exp(-0.5 * (x - 4) ** 2)
     n, weights = count_modes(x, pdf / pdf.sum())
     assert n == 2 and abs(weights[0] - 0.7) < 0.03
+
+
+def test_an_unreadable_nautilus_checkpoint_is_one_line(tmp_path):
+    from bayeswl.errors import BayeswlInputError
+
+    ckpt = tmp_path / "fit.h5.ckpt.h5"
+    ckpt.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # a signature, then nothing readable
+    settings = {"engine": "nautilus", "nlive": 100, "n_networks": 1, "n_eff": 200}
+    with pytest.raises(BayeswlInputError, match=r"fit.h5.ckpt.h5: checkpoint unreadable .*"
+                       r"rerun without --resume"):  # fmt: skip
+        run_nautilus(GaussianBump(), Identity(), 2, settings, checkpoint_file=ckpt, resume=True)
