@@ -437,23 +437,12 @@ class _InProcessPool:
 def _sampler_kwargs(spec: SamplerSpec, loglike=None, prior_transform=None) -> dict[str, Any]:
     kw: dict[str, Any] = {"bound": spec.bound, "sample": spec.sample}
     queue = spec.queue_size  # SamplerSpec keeps it within the live set
-    batched = (
-        kw["sample"] == "rwalk"
-        and queue > 1
-        and hasattr(loglike, "batch")
-        and hasattr(prior_transform, "batch")
-    )
-    batched_unif = (
-        kw["sample"] == "unif"
-        and queue > 1
-        and hasattr(loglike, "batch")
-        and hasattr(prior_transform, "batch")
-    )
-    if batched:
+    vectorised = queue > 1 and hasattr(loglike, "batch") and hasattr(prior_transform, "batch")
+    if vectorised and kw["sample"] == "rwalk":
         kw["sample"] = BatchedRandomWalk(
             walks=spec.walks or RWALK_DEFAULT_WALKS, loglike=loglike, transform=prior_transform
         )
-    elif batched_unif:
+    elif vectorised and kw["sample"] == "unif":
         kw["sample"] = BatchedUniformBound(loglike=loglike, transform=prior_transform)
     if queue > 1:
         kw["pool"] = _InProcessPool(queue)

@@ -31,7 +31,6 @@ from typing import Any
 
 import nautilus
 import numpy as np
-from scipy.special import logsumexp
 
 from .config import SamplerSpec
 from .errors import BayeswlInputError
@@ -94,21 +93,19 @@ def run_nautilus(
             discard_exploration=True,
             verbose=bool(progress),
         )
-    u, log_w, logl = sampler.posterior()
-    u = np.asarray(u, dtype=float)
+    u, log_w, logl = (np.asarray(a, dtype=float) for a in sampler.posterior())
     logz = float(sampler.log_z)
-    logwt = np.asarray(log_w, dtype=float) + logz
-    logwt -= logsumexp(logwt) - logz  # exactly logsumexp(logwt) = ln Z
+    logwt = log_w + logz  # nautilus normalises log_w, so logsumexp(logwt) = ln Z
     n_eff = float(sampler.n_eff)
-    w = np.exp(logwt - logz)
+    w = np.exp(log_w)
     finite = np.isfinite(logl)
     information = float(np.sum(w[finite] * (logl[finite] - logz)))
     run = NestedRun(
         samples=np.asarray(prior_transform.batch(u), dtype=float),
         samples_u=u,
-        logl=np.asarray(logl, dtype=float),
+        logl=logl,
         logwt=logwt,
-        logvol=logwt - np.asarray(logl, dtype=float),
+        logvol=logwt - logl,
         logz=logz,
         logzerr=math.sqrt(1.0 / max(n_eff, 1.0)),
         information=information,

@@ -32,14 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
-from bayeswl.analysis.calibration import pit
-from bayeswl.analysis.reference import compare_to_reference
-from bayeswl.batch.runspec import deep_merge, load_run
-from bayeswl.batch.store import RunStore
-from bayeswl.batch.tasks import make_tasks, pin_threads, task_payload
-from bayeswl.config import field_from_dict, model_from_dict
-from bayeswl.results import load_result
-from bayeswl.simulate import simulate
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sbc_diagnostics import task_catalogue  # noqa: E402
+
+from bayeswl.analysis.calibration import pit  # noqa: E402
+from bayeswl.analysis.reference import compare_to_reference  # noqa: E402
+from bayeswl.batch.runspec import deep_merge, load_run  # noqa: E402
+from bayeswl.batch.store import RunStore  # noqa: E402
+from bayeswl.batch.tasks import make_tasks, pin_threads  # noqa: E402
+from bayeswl.config import model_from_dict  # noqa: E402
+from bayeswl.results import load_result  # noqa: E402
 
 #: the reference samplers: dynesty's uniform sampling in the bootstrapped bound, or nautilus
 REFERENCE_SAMPLERS = {
@@ -76,9 +78,7 @@ def _fit_one(job: tuple[str, int, int, str, str]) -> str:
     run_path, k, nlive, ref_dir, engine = job
     pin_threads()
     run = load_run(run_path)
-    task = next(t for t in make_tasks(run) if t.realisation == k)
-    payload = task_payload(run, task)
-    table = simulate(field_from_dict(payload["field"], source=run.source), k)
+    task, table = task_catalogue(run, k)
     d = deep_merge(
         run.model_dict(task.model, table.meta["truth"]),
         {"sampler": {**REFERENCE_SAMPLERS[engine], "nlive": nlive}},
@@ -163,5 +163,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     main()

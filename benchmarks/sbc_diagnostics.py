@@ -70,12 +70,18 @@ from bayeswl.simulate import simulate  # noqa: E402
 GRID = 4001
 
 
+def task_catalogue(run: RunSpec, realisation: int):
+    """The task of one realisation (the run's first configuration and model) and its catalogue,
+    simulated again from the task's seeds."""
+    task = next(t for t in make_tasks(run) if t.realisation == realisation)
+    payload = task_payload(run, task)
+    return task, simulate(field_from_dict(payload["field"], source=run.source), realisation)
+
+
 def task_problem(run: RunSpec, realisation: int):
     """The task of one realisation (the run's first configuration and model): its space,
     likelihood, truth vector and key."""
-    task = next(t for t in make_tasks(run) if t.realisation == realisation)
-    payload = task_payload(run, task)
-    table = simulate(field_from_dict(payload["field"], source=run.source), realisation)
+    task, table = task_catalogue(run, realisation)
     space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
     like = build_likelihood(space, table)
     return space, like, truth_vector(space.names, table.meta["truth"]), task.key
@@ -169,9 +175,7 @@ def _pair_dynesty(run_path: str, k: int, pair: list[str], sampler: dict) -> np.n
     from bayeswl.fit import fit_catalogue
 
     run = load_run(run_path)
-    task = next(t for t in make_tasks(run) if t.realisation == k)
-    payload = task_payload(run, task)
-    table = simulate(field_from_dict(payload["field"], source=run.source), k)
+    task, table = task_catalogue(run, k)
     d = run.model_dict(task.model, table.meta["truth"])
     t = table.meta["truth"]
     for hname, h in d["halos"].items():
