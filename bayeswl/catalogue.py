@@ -37,7 +37,8 @@ def write_catalogue(table: Table, path: str | Path) -> Path:
         raise BayeswlInputError(
             "unknown catalogue format; use .h5 or .fits", key="--out", value=str(path)
         )
-    with atomic_path(path) as tmp:
+    size = 65536 + sum(table[c].nbytes for c in table.colnames)
+    with atomic_path(path, size=size) as tmp:
         if suffix in (".h5", ".hdf5"):
             table.write(tmp, format="hdf5", path=HDF5_PATH, serialize_meta=True, overwrite=True)
         elif suffix in (".fits", ".fit"):

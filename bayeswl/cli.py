@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .errors import BayeswlInputError
@@ -383,22 +385,59 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: commands whose --out is a file (the others' is a folder)
+_FILE_OUTPUTS = {"simulate", "plot-field", "fit"}
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is, so that locks and temporaries are released."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _main(args)
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(args) -> int:
     try:
         if getattr(args, "workers", None) is not None and args.workers < 1:
             raise BayeswlInputError(
                 "must be a positive integer", source="command line", key="--workers",
                 value=args.workers,
             )  # fmt: skip
+        if getattr(args, "out", None) is not None:
+            from .fileio import check_output
+
+            check_output(args.out, folder=args.command not in _FILE_OUTPUTS)
         return int(args.func(args) or 0)
     except BayeswlInputError as exc:
         print(f"bayeswl: error: {exc}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, Terminated) as exc:
+        what = "SIGTERM" if isinstance(exc, Terminated) else "Ctrl-C"
+        again = " with --resume" if args.command == "fit" else ""
+        print(f"bayeswl: interrupted ({what}); finished work is kept, rerun the same "
+              f"command{again} to continue", file=sys.stderr)  # fmt: skip
+        return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:  # `bayeswl summary --json | head`: the reader left, not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:  # disk full, permission denied, ...: the system's reason, one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        reason = exc.strerror or " ".join(str(exc).split())
+        print(f"bayeswl: error: {where}{reason}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -76,8 +76,9 @@ def fit_catalogue(
     With ``out``, a checkpoint ``out.ckpt`` is kept while the sampler runs, with its
     fingerprint ``out.ckpt.json`` (model text, the likelihood's data, sampler settings, seed,
     version). ``resume=True`` continues the checkpoint only if its fingerprint matches, and
-    refuses otherwise in one line without reading (unpickling) it. Both go once the result file
-    is complete.
+    refuses otherwise in one line without reading (unpickling) it; the checkpoint itself is
+    signed with this user's key and the fingerprint, and unpickled only if that verifies
+    (:mod:`bayeswl.signed_pickle`). Both go once the result file is complete.
     """
     source = str(catalogue_path or "<catalogue>")
     space = ModelSpace(model)
@@ -100,7 +101,8 @@ def fit_catalogue(
         # nautilus keeps its checkpoint as HDF5 and wants the suffix
         suffix = ".ckpt.h5" if settings.engine == "nautilus" else ".ckpt"
         ckpt = Path(out).with_name(Path(out).name + suffix)
-        resume = _check_resume(ckpt, fingerprint(model, loglike, settings), resume)
+        fp = fingerprint(model, loglike, settings)
+        resume = _check_resume(ckpt, fp, resume)
     engine = run_nested
     if settings.engine == "nautilus":  # imported only when used (it loads scikit-learn)
         from .sampling_nautilus import run_nautilus as engine
@@ -110,6 +112,7 @@ def fit_catalogue(
         space.ndim,
         settings,
         checkpoint_file=ckpt,
+        checkpoint_tag="" if ckpt is None else json.dumps(fp, sort_keys=True),
         resume=resume,
         progress=progress,
     )

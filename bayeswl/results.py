@@ -17,16 +17,21 @@ import numpy as np
 
 from .errors import BayeswlInputError
 from .estimators import normalised_weights
-from .fileio import atomic_path
+from .fileio import atomic_path, sha256_of
 
 FORMAT = "bayeswl-result"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: content_sha256
 
 #: (HDF5 path, kind, description). kind: attr (root attribute), dataset, or group.
 SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("format", "attr", f"'{FORMAT}'"),
     ("format_version", "attr", "integer schema version"),
-    ("complete", "attr", "True once every dataset is written (set last)"),
+    ("complete", "attr", "True once every dataset is written (set last; a boolean)"),
+    (
+        "content_sha256",
+        "attr",
+        "sha256 of every other attribute and dataset (content_digest); checked on every read",
+    ),
     ("logz", "attr", "ln evidence under the (statement-renormalised) prior"),
     ("logzerr", "attr", "1σ error of logz (sampler error and prior-volume error in quadrature)"),
     ("logz_sampler", "attr", "ln evidence as returned by dynesty, before the statement correction"),
@@ -160,10 +165,12 @@ class FitResult:
 def write_result(path: str | Path, result: FitResult) -> Path:
     """Write ``result`` to ``path`` atomically (temporary sibling, then rename)."""
     path = Path(path)
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    size = 65536 + sum(np.asarray(v).nbytes for v in result.samples.values())
+    with atomic_path(path, size=size) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["complete"] = False
+        f.attrs["content_sha256"] = content_digest(result)
         for k, v in result.attrs.items():
             f.attrs[k] = v
         f.create_dataset("param_names", data=np.array(result.param_names, dtype="S"))
@@ -199,21 +206,80 @@ def load_result(path: str | Path) -> FitResult:
     with f:
         if f.attrs.get("format") != FORMAT:
             raise BayeswlInputError("not a bayeswl result file", source=str(path))
-        if not bool(f.attrs.get("complete", False)):
-            raise BayeswlInputError("incomplete result file", source=str(path))
-        attrs = {k: _py(v) for k, v in f.attrs.items()}
-        names = [n.decode() for n in f["param_names"][()]]
-        samples = {k: f[f"samples/{k}"][()] for k in f["samples"]}
-        est = {k: f[f"estimates/{k}"][()] for k in f["estimates"]}
-        truth = f["truth"][()]
-        prov = {k: _py(v) for k, v in f["provenance"].attrs.items()}
-        sky = None
-        if "sky" in f:
-            g = f["sky"]
-            sky = {k: _py(v) for k, v in g.attrs.items()}
-            sky.update({k: [b.decode() for b in g[k][()]] for k in ("halos", "estimators")})
-            sky.update({k: g[k][()] for k in ("ra", "dec")})
-    return FitResult(attrs, names, samples, est, truth, prov, path, sky)
+        f_version = f.attrs.get("format_version", 1)
+        complete = f.attrs.get("complete", False)
+        if not isinstance(complete, bool | np.bool_) or not complete:
+            raise BayeswlInputError("incomplete result file", source=str(path), key="complete",
+                                    value=_py(complete))  # fmt: skip
+        try:
+            attrs = {k: _py(v) for k, v in f.attrs.items()}
+            names = [n.decode() for n in f["param_names"][()]]
+            samples = {k: f[f"samples/{k}"][()] for k in f["samples"]}
+            est = {k: f[f"estimates/{k}"][()] for k in f["estimates"]}
+            truth = f["truth"][()]
+            prov = {k: _py(v) for k, v in f["provenance"].attrs.items()}
+            sky = None
+            if "sky" in f:
+                g = f["sky"]
+                sky = {k: _py(v) for k, v in g.attrs.items()}
+                sky.update({k: [b.decode() for b in g[k][()]] for k in ("halos", "estimators")})
+                sky.update({k: g[k][()] for k in ("ra", "dec")})
+        except (KeyError, OSError, AttributeError, TypeError) as exc:
+            raise BayeswlInputError(
+                f"damaged result file ({type(exc).__name__}: {exc})", source=str(path)
+            ) from None
+    for k in ("format", "format_version", "complete"):
+        attrs.pop(k, None)
+    stored = attrs.pop("content_sha256", None)
+    result = FitResult(attrs, names, samples, est, truth, prov, path, sky)
+    missing = [k for k in _REQUIRED_ESTIMATES if k not in est]
+    if missing:
+        raise BayeswlInputError("damaged result file: estimates missing", source=str(path),
+                                key="estimates", value=missing)  # fmt: skip
+    if stored is None and _py(f_version) >= 2:  # version 1 files predate checksums
+        raise BayeswlInputError("result file without its checksum", source=str(path),
+                                key="content_sha256")  # fmt: skip
+    if stored is not None and stored != content_digest(result):
+        raise BayeswlInputError(
+            "content does not match its checksum (edited by hand or damaged); refit it",
+            source=str(path),
+            key="content_sha256",
+        )
+    return result
+
+
+#: estimates every reader relies on
+_REQUIRED_ESTIMATES = ("ml", "map", "mean", "median", "std", "ci68", "ci95")
+
+
+def content_digest(result: FitResult) -> str:
+    """sha256 over every attribute, dataset and provenance entry of ``result`` in a canonical
+    order (names, dtypes, shapes and bytes of arrays; JSON of scalars), so the same content
+    gives the same digest before writing and after reading. It detects damage and hand edits;
+    it is not a signature (anyone can recompute it)."""
+    parts: list[bytes | str] = []
+
+    def add(name: str, v) -> None:
+        if isinstance(v, np.ndarray) and v.dtype.kind not in "OSU":
+            a = np.ascontiguousarray(v)
+            parts.extend([name, a.dtype.str, json.dumps(list(a.shape)), a.tobytes()])
+        elif isinstance(v, np.ndarray):
+            parts.extend([name, json.dumps(_canon(v))])
+        else:
+            parts.extend([name, json.dumps(_canon(v), sort_keys=True, default=str)])
+
+    skip = {"format", "format_version", "complete", "content_sha256"}
+    for k in sorted(result.attrs):
+        if k not in skip:
+            add(f"attrs/{k}", result.attrs[k])
+    add("param_names", list(result.param_names))
+    for group, d in (("samples", result.samples), ("estimates", result.estimates),
+                     ("provenance", result.provenance), ("sky", result.sky or {})):  # fmt: skip
+        for k in sorted(d):
+            v = d[k]
+            add(f"{group}/{k}", np.asarray(v) if group in ("samples", "estimates") else v)
+    add("truth", np.asarray(result.truth))
+    return sha256_of(*parts)
 
 
 def _py(v):
@@ -221,6 +287,16 @@ def _py(v):
         return v.decode()
     if isinstance(v, np.generic):
         return v.item()
+    return v
+
+
+def _canon(v):
+    """A JSON-able form of an attribute value, equal before writing and after reading."""
+    v = _py(v)
+    if isinstance(v, np.ndarray):
+        return [_canon(x) for x in v.tolist()]
+    if isinstance(v, list | tuple):
+        return [_canon(x) for x in v]
     return v
 
 

@@ -8,8 +8,9 @@ in lockstep (:class:`BatchedRandomWalk`), one batched likelihood call per step, 
 runs the unit-cube phase before the first bound update is batched too
 (:class:`BatchedUnitCube`); otherwise
 dynesty's own samplers call the likelihood one point at a time. Checkpoints are written every
-``checkpoint_every`` seconds with dynesty's own save (write to a temporary file, then rename);
-``resume=True`` continues an interrupted run from its checkpoint.
+``checkpoint_every`` seconds with dynesty's own save (write to a temporary file, then rename),
+signed with this user's key (:mod:`bayeswl.signed_pickle`); ``resume=True`` continues an
+interrupted run from its checkpoint if the signature verifies.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from dynesty.utils import get_random_generator
 
 from .config import SamplerSpec
 from .estimators import normalised_weights
+from .signed_pickle import signing
 
 #: dynesty's own default number of random-walk steps (used when a spec sets walks: null)
 RWALK_DEFAULT_WALKS = 25
@@ -477,10 +479,15 @@ def run_nested(
     settings: SamplerSpec | Mapping[str, Any],
     *,
     checkpoint_file: str | Path | None = None,
+    checkpoint_tag: str = "",
     resume: bool = False,
     progress: bool | None = None,
 ) -> NestedRun:
     """Run static or dynamic nested sampling and collect the results.
+
+    Checkpoints are signed with this user's key and ``checkpoint_tag`` (what the fit is), and a
+    checkpoint is unpickled on resume only if its signature verifies
+    (:mod:`bayeswl.signed_pickle`).
 
     ``settings``: a :class:`~bayeswl.config.SamplerSpec` (a mapping is validated into one, so
     its defaults are the only ones): method (static|dynamic), nlive, bound, sample, walks,
@@ -499,7 +506,8 @@ def run_nested(
     t0 = time.process_time()
     kwargs = _sampler_kwargs(spec, loglike, prior_transform)
     resumed = resume and ckpt is not None and Path(ckpt).exists()
-    with warnings.catch_warnings(), _dynesty_fast_paths():
+    signed = signing(dynesty.utils, checkpoint_tag) if ckpt else contextlib.nullcontext()
+    with warnings.catch_warnings(), _dynesty_fast_paths(), signed:
         warnings.simplefilter("ignore", RuntimeWarning)
         common = {
             "maxcall": maxcall,

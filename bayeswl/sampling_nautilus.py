@@ -48,10 +48,14 @@ def run_nautilus(
     settings: SamplerSpec | Mapping[str, Any],
     *,
     checkpoint_file: str | Path | None = None,
+    checkpoint_tag: str = "",
     resume: bool = False,
     progress: bool | None = None,
 ) -> NestedRun:
-    """Sample the posterior and ln Z with nautilus; see the module docstring."""
+    """Sample the posterior and ln Z with nautilus; see the module docstring.
+
+    ``checkpoint_tag`` is not needed: nautilus' checkpoint is HDF5 data, nothing is unpickled.
+    """
     spec = settings if isinstance(settings, SamplerSpec) else SamplerSpec.model_validate(settings)
     if progress is None:
         progress = sys.stderr.isatty()

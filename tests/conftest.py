@@ -25,6 +25,21 @@ def hash_str(s: str) -> int:
     return h
 
 
+@pytest.fixture(scope="session", autouse=True)
+def checkpoint_key(tmp_path_factory):
+    """Checkpoints of the tests are signed with a key of their own, not the user's."""
+    import os
+
+    path = tmp_path_factory.mktemp("key") / "checkpoint.key"
+    old = os.environ.get("BAYESWL_KEY_FILE")
+    os.environ["BAYESWL_KEY_FILE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("BAYESWL_KEY_FILE", None)
+    else:
+        os.environ["BAYESWL_KEY_FILE"] = old
+
+
 @pytest.fixture
 def baseline_dict() -> dict:
     return yaml.safe_load((REPO / "runs/fields/baseline.yaml").read_text())

@@ -3,6 +3,7 @@ dead workers, and one-line errors (exit 2) for bad input, with nothing already w
 
 import json
 import os
+import stat
 import subprocess
 import sys
 
@@ -93,6 +94,93 @@ def test_resume_refuses_a_checkpoint_of_another_fit_without_unpickling(files, tm
     _one_line_error(rc, err, "sampler settings or seed")
 
 
+class _Plant:
+    """Unpickling this creates a marker file: what a planted checkpoint would do."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_resume_never_unpickles_a_planted_checkpoint(files, tmp_path, capsys):
+    """A checkpoint beside a matching fingerprint (which anyone can compute) runs no code: the
+    pickle is signed with a key outside the output folder, and verified before unpickling."""
+    import pickle
+
+    import bayeswl.signed_pickle as sp
+
+    out = tmp_path / "fit.h5"
+    same = load_model(files / "model.yaml")
+    table = read_catalogue(files / "cat.h5")
+    fp = fingerprint(same, build_likelihood(ModelSpace(same), table), sampler_settings(same))
+    (tmp_path / "fit.h5.ckpt.json").write_text(json.dumps(fp))
+    marker = tmp_path / "pwned"
+    payload = pickle.dumps({"sampler": _Plant(marker)})
+    cases = {
+        "plain pickle": payload,
+        "signed with another key": sp.MAGIC + b"\0" * 32 + payload,
+        "signature of another payload": (
+            sp.MAGIC
+            + sp._signature(sp.user_key(), json.dumps(fp, sort_keys=True).encode(), b"x")
+            + payload
+        ),
+        "signed with the key, for another fit": (
+            sp.MAGIC + sp._signature(sp.user_key(), b"another fit", payload) + payload
+        ),
+    }
+    for what, blob in cases.items():
+        (tmp_path / "fit.h5.ckpt").write_bytes(blob)
+        rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
+                       "--out", out, "--resume", "--quiet")  # fmt: skip
+        _one_line_error(rc, err, "fit.h5.ckpt", "not unpickling it")
+        assert not marker.exists(), what
+        assert not out.exists()
+
+
+def test_checkpoint_key_readable_by_others_is_refused(tmp_path, monkeypatch):
+    import bayeswl.signed_pickle as sp
+
+    key = tmp_path / "k"
+    monkeypatch.setenv("BAYESWL_KEY_FILE", str(key))
+    first = sp.user_key()
+    assert len(first) == 32 and (key.stat().st_mode & 0o777) == 0o600
+    assert sp.user_key() == first  # created once
+    key.chmod(0o644)
+    with pytest.raises(BayeswlInputError, match=r"k: the checkpoint key must be .* mode 0600"):
+        sp.user_key()
+
+
+def test_out_that_is_not_a_regular_file_is_refused_before_anything_runs(files, tmp_path, capsys):
+    from bayeswl.fileio import write_text_atomic
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.h5"
+    link.symlink_to(files / "cat.h5")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    plain = tmp_path / "plain.txt"
+    plain.write_text("keep me")
+    fit = ["fit", files / "cat.h5", "--model", files / "model.yaml", "--quiet", "--out"]
+    for target, says in ((fifo, "it is a FIFO"), (link, "it is a symbolic link"),
+                         (folder, "it is a folder")):  # fmt: skip
+        rc, err = _cli(capsys, *fit, target)
+        _one_line_error(rc, err, "--out", "must be a regular file", says)
+    rc, err = _cli(capsys, *fit, plain / "fit.h5")
+    _one_line_error(rc, err, "--out", "plain.txt is a regular file, not a folder")
+    rc, err = _cli(capsys, "simulate", files / "cat.h5", "--out", plain / "c.h5")
+    _one_line_error(rc, err, "--out", "plain.txt is a regular file")
+    rc, err = _cli(capsys, "batch", files / "model.yaml", "--out", plain)
+    _one_line_error(rc, err, "--out", "must be a folder", "it is a regular file")
+    assert plain.read_text() == "keep me" and link.resolve() == files / "cat.h5"
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    with pytest.raises(BayeswlInputError, match="must be a regular file or not exist yet .*FIFO"):
+        write_text_atomic(fifo, "x")  # the writers themselves check too
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
 def test_resume_without_checkpoint_says_so_and_fits(files, tmp_path, capsys):
     out = tmp_path / "sub" / "dir" / "fit.h5"  # --out in folders that do not exist yet
     rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
@@ -160,8 +248,8 @@ def _run_file(tmp_path, files, *, configs="{a: {}}", nreal=2, extra="", model=No
 @pytest.mark.parametrize(
     "configs, extra, fragment",
     [
-        ("{../../../x: {}}", "", "names a folder"),
-        ("{/abs/path: {}}", "", "names a folder"),
+        ("{../../../x: {}}", "", "names a file or folder"),
+        ("{/abs/path: {}}", "", "names a file or folder"),
         ("{a: {}}", "recentre_priors: 'no'", "recentre_priors"),
         ("{a: {}}", "mass_ratio: big", "mass_ratio"),
         ("{a: {}, a: {}}", "", "duplicate key 'a'"),
@@ -242,6 +330,52 @@ def test_realisations_and_workers_from_the_command_line(files, tmp_path, capsys)
 
 # -- the run store ---------------------------------------------------------------------------
 
+HOLD_LOCK = """
+import os, sys, time
+from bayeswl.batch.store import RunStore
+with RunStore(sys.argv[1]).locked():
+    print(os.getpid(), flush=True)
+    time.sleep(600)
+"""
+
+RACE_LOCK = """
+import json, os, sys, time
+from bayeswl.batch.store import RunStore
+from bayeswl.errors import BayeswlInputError
+root, start, log = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+while time.time() < start:
+    pass
+try:
+    with RunStore(root).locked():
+        t0 = time.time()
+        time.sleep(0.05)
+        t1 = time.time()
+    with open(log, "a") as fh:
+        fh.write(json.dumps([t0, t1]) + "\\n")
+except BayeswlInputError:
+    pass
+"""
+
+
+def test_lock_admits_one_driver_however_they_race(tmp_path):
+    """Drivers started at the same instant, 20 times over: never two inside at once, and
+    always someone got in (the lock is a kernel flock, not a file read back)."""
+    log = tmp_path / "log"
+    for trial in range(20):
+        root = tmp_path / f"run{trial % 3}"
+        start = __import__("time").time() + 0.4
+        args = [sys.executable, "-c", RACE_LOCK, str(root), str(start), str(log)]
+        procs = [subprocess.Popen(args) for _ in range(4)]
+        for p in procs:
+            assert p.wait() == 0
+        spans = [json.loads(ln) for ln in log.read_text().splitlines()]
+        log.unlink()
+        assert spans, trial
+        spans.sort()
+        for earlier, later in zip(spans, spans[1:], strict=False):
+            assert later[0] >= earlier[1], (trial, spans)
+        assert not (root / LOCK).exists()
+
 
 def test_lock_damage_and_temporaries(files, tmp_path, capsys):
     run = load_run(_run_file(tmp_path, files, nreal=2))
@@ -251,14 +385,18 @@ def test_lock_damage_and_temporaries(files, tmp_path, capsys):
     keys = store.done_keys()
     assert len(keys) == 2 and not (out / LOCK).exists()
     # a live driver holds the lock: a second one is refused, naming it
-    (out / LOCK).write_text(json.dumps({"pid": os.getpid(), "host": os.uname().nodename,
-                                        "started": "now"}))  # fmt: skip
-    with pytest.raises(BayeswlInputError, match=f"pid {os.getpid()}"):
-        run_batch(run, out, workers=1, progress=False)
-    # a stale lock (its process is gone) is taken over
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True).stdout.strip()  # fmt: skip
-    (out / LOCK).write_text(json.dumps({"pid": int(dead), "host": os.uname().nodename}))
+    with RunStore(out).locked():
+        with pytest.raises(BayeswlInputError, match=f"pid {os.getpid()}"):
+            run_batch(run, out, workers=1, progress=False)
+    # a driver killed while holding the lock leaves it behind, and it is taken over
+    holder = subprocess.Popen([sys.executable, "-c", HOLD_LOCK, str(out)], stdout=subprocess.PIPE,
+                              text=True)  # fmt: skip
+    dead = holder.stdout.readline().strip()
+    with pytest.raises(BayeswlInputError, match=f"pid {dead}"):
+        RunStore(out).locked().__enter__()
+    holder.kill()
+    holder.wait()
+    assert json.loads((out / LOCK).read_text())["pid"] == int(dead)
     # a truncated result is moved aside and redone; a user's .tmp file survives, a stale
     # bayeswl temporary goes
     first = store.result_path(keys[0])
@@ -273,6 +411,79 @@ def test_lock_damage_and_temporaries(files, tmp_path, capsys):
     assert np.array_equal(load_result(first).samples["params"], good)  # same seeds, same fit
     assert len(list((out / "damaged").rglob("*.h5"))) == 1
     assert (out / ".my-notes.tmp").read_text() == "mine" and not stale.exists()
+
+
+def test_edited_or_incomplete_results_are_refused_and_redone(files, tmp_path, capsys):
+    """A value edited by hand, ``complete`` as the string 'false', a missing estimates group:
+    report/summary refuse them in one line, and a batch rerun redoes those tasks."""
+    import h5py
+
+    run = load_run(_run_file(tmp_path, files, nreal=3))
+    out = tmp_path / "out"
+    run_batch(run, out, workers=1, progress=False)
+    store = RunStore(out)
+    keys = store.done_keys()
+    paths = [store.result_path(k) for k in keys]
+    good = [load_result(p).estimates["mean"] for p in paths]
+    with h5py.File(paths[0], "r+") as f:
+        f["estimates/mean"][0] += 6.0  # 0.11 -> 6.11, as a careless hand would
+    with h5py.File(paths[1], "r+") as f:
+        f.attrs["complete"] = "false"
+    with h5py.File(paths[2], "r+") as f:
+        del f["estimates"]
+    for path, says in zip(paths, ("does not match its checksum", "incomplete result file",
+                                  "damaged result file"), strict=True):  # fmt: skip
+        rc, err = _cli(capsys, "summary", path)
+        _one_line_error(rc, err, path.name, says)
+    s = run_batch(run, out, workers=1, progress=False)
+    assert s == {"total": 3, "done": 3, "failed": 0, "ran": 3}
+    for path, mean in zip(paths, good, strict=True):
+        assert np.array_equal(load_result(path).estimates["mean"], mean)
+    assert len(list((out / "damaged").rglob("*.h5"))) == 3
+
+
+def _outcome_for_another_task(payload):
+    return {"key": "../../escaped/r0000", "ok": True, "result": None, "catalogue": "x",
+            "catalogue_key": "../../escaped"}  # fmt: skip
+
+
+def test_a_worker_cannot_name_paths(tmp_path, capsys):
+    """Result keys come back from workers (a Dask worker can be anyone's): one for a task that
+    was not asked for is ignored and counted as a failure, nothing is written outside OUT, and
+    the batch does not report success."""
+    store = RunStore(tmp_path / "run" / "out")
+    store.open("x", "x")
+    summary = run_tasks(store, ["c/m1/model/r0000"], _outcome_for_another_task, lambda k: {},
+                        workers=1, progress=False)  # fmt: skip
+    assert summary["failed"] == 1 and summary["done"] == 0
+    assert "not asked for" in capsys.readouterr().err
+    assert not (tmp_path / "escaped").exists() and not (tmp_path / "run" / "escaped").exists()
+    with pytest.raises(BayeswlInputError, match="a name must be"):
+        store.catalogue_path("../../escaped")
+
+
+def _fine(payload):
+    from bayeswl.results import FitResult
+
+    return {"key": payload["key"], "ok": True, "catalogue": None,
+            "result": FitResult({}, [], {}, {}, np.zeros(0), {})}  # fmt: skip
+
+
+def test_disk_full_stops_the_batch_in_one_line_with_the_lock_released(tmp_path, monkeypatch):
+    import errno
+
+    import bayeswl.batch.driver as driver
+
+    def full(path, result):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(driver, "write_result", full)
+    store = RunStore(tmp_path / "out")
+    store.open("x", "x")
+    keys = [f"c/m1/model/r000{i}" for i in range(3)]
+    with pytest.raises(BayeswlInputError, match="no space left on device .* rerun") as exc:
+        run_tasks(store, keys, _fine, lambda k: {"key": k}, workers=1, progress=False)
+    assert "\n" not in str(exc.value) and not (tmp_path / "out" / LOCK).exists()
 
 
 def _die_on_second(payload):
@@ -371,3 +582,53 @@ def test_garbage_manifest_in_an_output_folder(files, tmp_path):
     with pytest.raises(BayeswlInputError, match="not a bayeswl run manifest"):
         run_batch(load_run(_run_file(tmp_path, files)), out, workers=1, progress=False)
     assert (out / "run.yaml").read_text() == ": : [unbalanced\n"
+
+
+def _pgroup(pid):
+    out = subprocess.run(["pgrep", "-g", str(pid)], capture_output=True, text=True).stdout
+    return out.split()
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGKILL"])
+def test_batch_signals_end_in_one_line_release_the_lock_and_leave_no_workers(files, tmp_path, sig):
+    """Ctrl-C (to the whole process group, as a terminal sends it) and SIGTERM end the batch
+    with one line, the lock released and the workers gone; after SIGKILL of the driver its
+    workers exit by themselves. Each time, the same command then finishes the run."""
+    import signal
+    import time
+
+    run = _run_file(tmp_path, files, nreal=150)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "bayeswl.cli", "batch", str(run), "--out", str(out),
+           "--workers", "2", "--quiet"]  # fmt: skip
+
+    def default_sigint():  # a background job's SIGINT may be ignored: a terminal's is not
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint)  # fmt: skip
+    results = out / "results"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(results.rglob("r*.h5"))) < 5:
+        time.sleep(0.2)
+    assert len(_pgroup(proc.pid)) >= 3, "workers did not start"
+    if sig == "SIGINT":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, getattr(signal, sig))
+    rc = proc.wait(timeout=60)
+    err = proc.stderr.read() if sig != "SIGKILL" else ""
+    deadline = time.time() + 10
+    while time.time() < deadline and _pgroup(proc.pid):
+        time.sleep(0.2)
+    assert not _pgroup(proc.pid), f"workers left after {sig}"
+    if sig != "SIGKILL":
+        assert rc == {"SIGINT": 130, "SIGTERM": 143}[sig]
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and "interrupted" in lines[0], err
+        assert not (out / LOCK).exists()
+    done = len(list(results.rglob("r*.h5")))
+    assert 5 <= done < 150
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "150/150 tasks done" in r.stdout

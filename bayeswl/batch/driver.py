@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import errno
 import sys
 from pathlib import Path
 
 from tqdm import tqdm
 
 from ..catalogue import write_catalogue
+from ..errors import BayeswlInputError
 from ..results import write_result
 from .executors import choose_executor
 from .runspec import RunSpec, load_run
@@ -85,32 +87,66 @@ def _run_locked(store, keys, fn, make_payload, *, workers, dask, scheduler, prog
         if pending:
             executor = choose_executor(workers=workers, dask=dask, scheduler=scheduler)
             try:
+                expected = set(pending)
                 for outcome in executor.run(fn, (make_payload(k) for k in pending)):
-                    key = outcome["key"]
-                    if outcome["ok"]:
-                        if outcome.get("catalogue") is not None:
-                            write_catalogue(
-                                outcome["catalogue"], store.catalogue_path(outcome["catalogue_key"])
-                            )
-                        try:
-                            write_result(store.result_path(key), outcome["result"])
-                        except OSError as exc:  # e.g. a read-only results folder: go on
-                            failed += 1
-                            store.record_failure(key, f"cannot write the result: {exc}", "")
-                            bar.update(1)
-                            continue
-                        store.clear_failure(key)
-                    else:
+                    key = outcome.get("key") if isinstance(outcome, dict) else None
+                    if key not in expected:  # a worker is not trusted to name paths
                         failed += 1
-                        store.record_failure(key, outcome["error"], outcome["traceback"])
+                        print(f"bayeswl: a worker returned an outcome for a task not asked for "
+                              f"({key!r}); ignored", file=sys.stderr)  # fmt: skip
+                        continue
+                    expected.discard(key)
+                    failed += not _store_outcome(store, key, outcome)
                     bar.update(1)
                     bar.set_postfix(failed=failed)
-            finally:
-                executor.close()
+            except BaseException:  # Ctrl-C, SIGTERM, disk full: stop the workers now
+                executor.close(abort=True)
+                raise
+            executor.close()
     finally:
         bar.close()
     done = sum(store.is_done(k) for k in keys)
     return {"total": len(keys), "done": done, "failed": failed, "ran": len(pending)}
+
+
+def _store_outcome(store: RunStore, key: str, outcome: dict) -> bool:
+    """Write a task's result (and catalogue) or its failure; whether it succeeded.
+
+    A result that cannot be written is that task's failure and the batch goes on, except when
+    the disk is full: then the batch stops with one line (lock released, rerun to continue)."""
+    try:
+        if outcome["ok"]:
+            try:
+                if outcome.get("catalogue") is not None:
+                    # catalogue_path checks the key: it stays inside catalogues/
+                    path = store.catalogue_path(outcome["catalogue_key"])
+                    write_catalogue(outcome["catalogue"], path)
+                write_result(store.result_path(key), outcome["result"])
+            except (OSError, BayeswlInputError) as exc:  # e.g. a read-only results folder
+                if _disk_full(exc):
+                    raise
+                store.record_failure(key, f"cannot write the result: {exc}", "")
+                return False
+            store.clear_failure(key)
+            return True
+        store.record_failure(key, outcome["error"], outcome["traceback"])
+        return False
+    except OSError as exc:
+        if _disk_full(exc):
+            raise BayeswlInputError(
+                f"no space left on device while storing task {key}; the batch stopped (results "
+                "so far are kept): free space and rerun the same command to continue",
+                source=str(store.root),
+            ) from None
+        raise
+
+
+def _disk_full(exc: BaseException) -> bool:
+    # h5py reports it as an OSError whose errno is unset and whose text carries errno 28
+    text = str(exc)
+    return isinstance(exc, OSError) and (
+        exc.errno in (errno.ENOSPC, errno.EDQUOT) or "No space left" in text or "errno = 28" in text
+    )
 
 
 def run_batch_cli(a) -> int:
@@ -131,4 +167,4 @@ def run_batch_cli(a) -> int:
         f"{a.out}: {summary['done']}/{summary['total']} tasks done "
         f"({summary['ran']} run now, {summary['failed']} failed)"
     )
-    return 0 if summary["failed"] == 0 else 1
+    return 0 if summary["failed"] == 0 and summary["done"] == summary["total"] else 1

@@ -7,8 +7,12 @@ same task function runs everywhere; Dask is imported only when asked for.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
+import signal
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -24,14 +28,46 @@ class SerialExecutor:
         for p in payloads:
             yield fn(p)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
+
+
+def worker_init(driver: int) -> None:
+    """Set up a spawned worker of process ``driver``: one thread, Ctrl-C left to the driver
+    (which ends the batch and the workers), and exit when the driver dies (no orphans holding
+    memory)."""
+    pin_threads()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:  # Linux: the kernel kills this process when its parent goes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != driver:  # it died before prctl
+        os._exit(1)
+    threading.Thread(target=_exit_with, args=(driver,), daemon=True).start()
+
+
+def _exit_with(driver: int) -> None:
+    """Where prctl is missing: poll the parent once a second."""
+    while os.getppid() == driver:
+        time.sleep(1.0)
+    os._exit(1)
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(
-        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=pin_threads
+        max_workers=workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=worker_init,
+        initargs=(os.getpid(),),
     )
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now: running tasks are abandoned (they are rerun by the next batch)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 class ProcessExecutor:
@@ -69,8 +105,12 @@ class ProcessExecutor:
                 self.pool.shutdown(wait=False, cancel_futures=True)
                 self.pool = _pool(self.workers)
 
-    def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, abort: bool = False) -> None:
+        """Wait for the pool's processes; ``abort`` (Ctrl-C, SIGTERM): stop them now."""
+        if abort:
+            _terminate(self.pool)
+        else:
+            self.pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_alone(fn, payload: dict) -> dict:
@@ -120,7 +160,7 @@ class DaskExecutor:
         for f in dask_completed(futures):
             yield f.result()
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import copy
 import json
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import yaml
 
 from ..config import field_from_dict, fit_queue_to_live_set, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
+from ..fileio import safe_name
 from ..model import ModelSpace
 from ..priors import Circle, Fixed, Gaussian, parse_prior
 from ..profiles import get_profile
@@ -232,22 +232,6 @@ class RunSpec:
         return model_from_dict(
             d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
         )
-
-
-_SAFE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]{0,99}$")
-
-
-def safe_name(name: str, *, source: str, key: str) -> str:
-    """A configuration or model name, which becomes a folder of the run directory: letters,
-    digits and ``. _ + -``, not starting with a dot (no ``..``, no ``/``, no absolute path)."""
-    if not _SAFE.match(name):
-        raise BayeswlInputError(
-            "a name must be letters, digits and . _ + - (it names a folder of the run)",
-            source=source,
-            key=key,
-            value=name,
-        )
-    return name
 
 
 def _resolve(base: Path, p: str) -> Path:

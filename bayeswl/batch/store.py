@@ -13,12 +13,15 @@ appear by atomic rename, so killing the driver or a worker at any moment leaves 
 files, and rerunning the same command completes the run with each task once. A result that is
 damaged later (truncated, overwritten) is moved to ``damaged/`` on the next start and its task
 redone. Temporaries are removed on the next start only if they are bayeswl's own and their
-writing process is gone. One driver at a time: ``run.lock`` names the holder (pid, host, start);
-a second driver gets a one-line error, and a lock whose process is gone (SIGKILL) is taken over.
+writing process is gone. One driver at a time: the driver holds an exclusive ``flock`` on
+``run.lock``, which names it (pid, host, start); a second driver gets a one-line error naming
+the holder, and the kernel releases the lock of a process that dies (SIGKILL), so nothing stale
+is ever taken over by guesswork.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import socket
@@ -31,7 +34,7 @@ import yaml
 
 from .. import __version__
 from ..errors import BayeswlInputError
-from ..fileio import pid_alive, stale_temporaries, write_text_atomic
+from ..fileio import safe_name, stale_temporaries, write_text_atomic
 
 MANIFEST = "run.yaml"
 LOCK = "run.lock"
@@ -44,15 +47,60 @@ def _read_lock(path: Path) -> dict | None:
         return None
 
 
+def checked_key(key: object, root: Path | str = "") -> str:
+    """A task or catalogue key (``a/b/c``) whose every part is a safe name
+    (:func:`bayeswl.fileio.safe_name`), so that no key, from a run file or from a worker, makes
+    a path outside the run directory."""
+    if not isinstance(key, str) or not key:
+        raise BayeswlInputError("a task key must be a non-empty string", source=str(root),
+                                key="task", value=key)  # fmt: skip
+    for part in key.split("/"):
+        safe_name(part, source=str(root), key="task key")
+    return key
+
+
+def _acquire(lock: Path, *, source: str) -> int:
+    """An open descriptor of ``lock`` holding an exclusive ``flock`` on it, or a one-line error
+    naming the holder.
+
+    The kernel releases a flock when its process dies (SIGKILL, segfault), so no stale lock
+    needs taking over, and two drivers cannot both get in, whatever the timing. The holder
+    deletes the file before releasing it; a process that opened the old file meanwhile gets a
+    lock on a deleted file, which the inode check below notices (then it tries again).
+    """
+    for _ in range(100):
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            holder = _read_lock(lock) or {}
+            raise BayeswlInputError(
+                f"another bayeswl driver holds this run (pid {holder.get('pid', '?')} on "
+                f"{holder.get('host', '?')} since {holder.get('started', '?')})",
+                source=source,
+                key=LOCK,
+            ) from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            return fd
+        os.close(fd)
+    raise BayeswlInputError("could not take the run lock", source=source, key=LOCK)
+
+
 def result_is_sound(path: Path) -> bool:
-    """A result file that h5py opens and whose ``complete`` flag is set."""
-    import h5py
+    """A result file that reads in full, is ``complete`` (a boolean), has every dataset a
+    reader needs and matches its content checksum (:func:`bayeswl.results.load_result`)."""
+    from ..results import load_result
 
     try:
-        with h5py.File(path, "r") as f:
-            return bool(f.attrs.get("complete", False)) and "samples" in f
-    except (OSError, ValueError, KeyError):
+        load_result(path)
+    except (BayeswlInputError, OSError, ValueError):
         return False
+    return True
 
 
 class RunStore:
@@ -61,13 +109,13 @@ class RunStore:
 
     # -- paths ---------------------------------------------------------------------------------
     def result_path(self, key: str) -> Path:
-        return self.root / "results" / f"{key}.h5"
+        return self.root / "results" / f"{checked_key(key, self.root)}.h5"
 
     def failure_path(self, key: str) -> Path:
-        return self.root / "failed" / (key.replace("/", "__") + ".json")
+        return self.root / "failed" / (checked_key(key, self.root).replace("/", "__") + ".json")
 
     def catalogue_path(self, catalogue_key: str) -> Path:
-        return self.root / "catalogues" / f"{catalogue_key}.h5"
+        return self.root / "catalogues" / f"{checked_key(catalogue_key, self.root)}.h5"
 
     # -- lifecycle -----------------------------------------------------------------------------
     def open(
@@ -147,32 +195,19 @@ class RunStore:
         lock = self.root / LOCK
         me = {"pid": os.getpid(), "host": socket.gethostname(),
               "started": datetime.now(UTC).isoformat(timespec="seconds")}  # fmt: skip
-        for _ in range(2):
-            try:
-                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = _read_lock(lock)
-                remote = bool(holder) and holder.get("host") != me["host"]
-                if holder and (remote or pid_alive(holder.get("pid"))):
-                    raise BayeswlInputError(
-                        f"another bayeswl driver holds this run (pid {holder.get('pid')} on "
-                        f"{holder.get('host')} since {holder.get('started')})"
-                        + (f"; remove {LOCK} once it is gone" if remote else ""),
-                        source=str(self.root),
-                        key=LOCK,
-                    ) from None
-                lock.unlink(missing_ok=True)  # stale: its process is gone
-                continue
-            with os.fdopen(fd, "w") as fh:
-                json.dump(me, fh)
-            break
-        self._lock_depth = 1
+        fd = _acquire(lock, source=str(self.root))
         try:
-            yield
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, json.dumps(me).encode(), 0)
+            os.fsync(fd)
+            self._lock_depth = 1
+            try:
+                yield
+            finally:
+                self._lock_depth = 0
+                lock.unlink(missing_ok=True)  # while still holding it: see _acquire
         finally:
-            self._lock_depth = 0
-            if (_read_lock(lock) or {}).get("pid") == me["pid"]:
-                lock.unlink(missing_ok=True)
+            os.close(fd)  # releases the flock
 
     def register_tasks(self, keys: list[str]) -> None:
         path = self.root / "tasks.json"

@@ -21,6 +21,7 @@ from astropy.table import Table
 from ..batch.runspec import deep_merge
 from ..config import fit_queue_to_live_set, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
+from ..fileio import safe_name
 from ..shipped import shipped
 from .sky import (
     ColumnMap,
@@ -194,7 +195,7 @@ def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
         )
         cat = Path(c["catalogue"])
         cl = Cluster(
-            name=str(c["name"]),
+            name=safe_name(c["name"], source=src, key=f"{key}.name"),
             catalogue=cat if cat.is_absolute() else path.parent / cat,
             columns=columns,
             centre=_sky(c["centre"], source=src, key=f"{key}.centre"),
