@@ -15,13 +15,18 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import astropy.units as u
 import numpy as np
 import yaml
 from astropy.io import fits
 from astropy.table import Table
 
-from .errors import BayeswlInputError
-from .fileio import atomic_path, file_sha256  # noqa: F401  (file_sha256: re-exported)
+from .errors import SEED_MAX, BayeswlInputError
+from .fileio import (  # noqa: F401  (file_sha256: re-exported)
+    atomic_path,
+    check_expanded_size,
+    file_sha256,
+)
 
 COLUMNS = ("x", "y", "z", "e1", "e2", "e1_int", "e2_int", "kappa", "g1", "g2", "member")
 REQUIRED_FOR_FIT = ("x", "y", "e1", "e2")
@@ -88,23 +93,77 @@ def read_catalogue(path: str | Path, sky=None) -> Table:
     fmt = _sniff(path)
     try:
         if fmt == "hdf5":
+            _refuse_virtual(path)
             table = Table.read(path, format="hdf5", path=HDF5_PATH)
         elif fmt == "fits":
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                table = Table.read(path, hdu=1)
                 with fits.open(path) as hdul:
+                    tables = [(i, h.name) for i, h in enumerate(hdul)
+                              if isinstance(h, fits.BinTableHDU | fits.TableHDU)
+                              and h.name != "META"]  # fmt: skip
+                    if len(tables) > 1:
+                        raise BayeswlInputError(
+                            "several tables (" + ", ".join(f"HDU {i} {n!r}" for i, n in tables)
+                            + "); write the one to fit to a file of its own",
+                            source=str(path),
+                        )  # fmt: skip
+                    table = Table.read(hdul, hdu=tables[0][0] if tables else 1)
                     if "META" in hdul:
-                        table.meta = yaml.safe_load(hdul["META"].data["yaml"][0])
+                        meta = yaml.safe_load(hdul["META"].data["yaml"][0])
+                        check_expanded_size(meta, source=f"{path} [META]")
+                        table.meta = meta
         else:
             table = Table.read(path, format=fmt)
+    except BayeswlInputError:
+        raise
     except Exception as exc:  # astropy raises many types for a file it cannot parse
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise BayeswlInputError(
             f"cannot read catalogue ({fmt}): {first}", source=str(path)
         ) from None
+    check_expanded_size(dict(table.meta), source=f"{path} [meta]")
+    honour_units(table, source=str(path))
     validate_catalogue(table, source=str(path))
     return table
+
+
+def _refuse_virtual(path: Path) -> None:
+    """A virtual HDF5 dataset whose source file is missing reads as zeros: refused."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        node = f.get(HDF5_PATH)
+        if isinstance(node, h5py.Dataset) and node.is_virtual:
+            raise BayeswlInputError(
+                "a virtual dataset (its data live in other files); write the catalogue itself",
+                source=str(path),
+                key=HDF5_PATH,
+            )
+
+
+#: the unit each column is read in; a column with another unit is converted (an angle to
+#: arcsec) or refused (a unit of another kind)
+COLUMN_UNITS = {"x": u.arcsec, "y": u.arcsec, "e1": u.one, "e2": u.one, "sigma_e": u.one,
+                "sigma_total": u.one, "z": u.one}  # fmt: skip
+
+
+def honour_units(table: Table, *, source: str) -> None:
+    """Columns with a unit are converted to :data:`COLUMN_UNITS` (x in arcmin or deg becomes
+    arcsec); a unit that cannot be converted is a one-line error."""
+    for col, unit in COLUMN_UNITS.items():
+        if col not in table.colnames or table[col].unit is None:
+            continue
+        have = table[col].unit
+        try:
+            factor = have.to(unit)
+        except u.UnitConversionError:
+            raise BayeswlInputError(
+                f"unit {have} cannot be read as {unit or 'dimensionless'}", source=source, key=col
+            ) from None
+        if factor != 1.0:
+            table[col] = np.asarray(table[col], dtype=float) * factor
+        table[col].unit = None if unit is u.one else unit
 
 
 def validate_catalogue(table: Table, *, source: str) -> None:
@@ -125,9 +184,16 @@ def validate_catalogue(table: Table, *, source: str) -> None:
     for col in (*REQUIRED_FOR_FIT, *(c for c in ("z", "sigma_e", "sigma_total")
                                      if c in table.colnames)):  # fmt: skip
         c = table[col]
-        if c.ndim != 1 or c.dtype.kind not in "biuf":
+        if c.ndim != 1 or c.dtype.kind not in "iuf":  # not booleans either
             raise BayeswlInputError(
                 f"expected one number per galaxy, got {c.dtype} of shape {c.shape}",
+                source=source,
+                key=col,
+            )
+        mask = np.ma.getmaskarray(c) if hasattr(c, "mask") else None
+        if mask is not None and mask.any():
+            raise BayeswlInputError(
+                f"{mask.sum()} empty cell(s), first at row {int(np.flatnonzero(mask)[0])}",
                 source=source,
                 key=col,
             )
@@ -154,17 +220,50 @@ def validate_catalogue(table: Table, *, source: str) -> None:
             key="e1,e2",
             value=float(e[i]),
         )
-    truth = table.meta.get("truth")
-    if truth is not None and not (
-        isinstance(truth, dict)
-        and all(isinstance(v, dict) and "profile" in v for v in truth.values())
+    if "member" in table.colnames:
+        m = table["member"]
+        ok = m.dtype.kind == "b" or (m.dtype.kind in "iu" and np.isin(np.asarray(m), (0, 1)).all())
+        if m.ndim != 1 or not ok:
+            raise BayeswlInputError(
+                f"expected true/false (or 0/1) per galaxy, got {m.dtype}", source=source,
+                key="member", value=str(m[0]) if len(m) else None,
+            )  # fmt: skip
+    _check_meta(table.meta, source=source)
+
+
+def _check_meta(meta, *, source: str) -> None:
+    """The metadata a fit reads: seed and realisation integers a result can store, z_lens a
+    number, truth a mapping halo → {profile, x, y, parameters as finite numbers}."""
+    for key in ("seed", "realisation"):
+        v = meta.get(key)
+        if v is not None and (not isinstance(v, int | np.integer) or isinstance(v, bool)
+                              or not -1 <= int(v) <= SEED_MAX):  # fmt: skip
+            raise BayeswlInputError(f"expected an integer from -1 to {SEED_MAX}", source=source,
+                                    key=f"meta.{key}", value=v)  # fmt: skip
+    z = meta.get("z_lens")
+    if z is not None and not _finite_number(z):
+        raise BayeswlInputError("expected a redshift", source=source, key="meta.z_lens", value=z)
+    truth = meta.get("truth")
+    if truth is None:
+        return
+    if not isinstance(truth, dict) or not all(
+        isinstance(v, dict) and isinstance(v.get("profile"), str) for v in truth.values()
     ):
-        raise BayeswlInputError(
-            "expected a mapping halo → {profile, parameters}",
-            source=source,
-            key="meta.truth",
-            value=str(truth)[:60],
-        )
+        raise BayeswlInputError("expected a mapping halo → {profile, parameters}",
+                                source=source, key="meta.truth", value=str(truth)[:60])  # fmt: skip
+    for name, halo in truth.items():
+        for k in ("x", "y"):
+            if k not in halo:
+                raise BayeswlInputError("missing key", source=source, key=f"meta.truth.{name}.{k}")
+        for k, v in halo.items():
+            if k != "profile" and not _finite_number(v):
+                raise BayeswlInputError("expected a finite number", source=source,
+                                        key=f"meta.truth.{name}.{k}", value=v)  # fmt: skip
+
+
+def _finite_number(v) -> bool:
+    return (isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
+            and bool(np.isfinite(v)))  # fmt: skip
 
 
 def plain(obj, *, nonfinite_to_none: bool = False):

@@ -10,7 +10,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .errors import BayeswlInputError
+from .errors import SEED_MAX, TERMINATION, BayeswlInputError, Terminated
 
 USER_DESCRIPTION = """\
 Bayesian weak-lensing astrometry of galaxy clusters (Harvey et al. 2013, "Dark Matter
@@ -232,21 +232,45 @@ def _cmd_bench(a) -> int:
     return run_bench(a.which, as_json=a.json, quick=a.quick)
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """Argument errors as one line, like every other bad input (``-h`` shows the usage)."""
+
+    def error(self, message: str):
+        self.exit(2, f"bayeswl: error: command line: {self.prog}: {' '.join(message.split())}\n")
+
+
+def _int_in(lo: int, hi: int):
+    """An argparse type: an integer from ``lo`` to ``hi``."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be from {lo} to {hi} (got {v})")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="bayeswl", description=USER_DESCRIPTION,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = _OneLineParser(prog="bayeswl", description=USER_DESCRIPTION,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--version", action="version", version=f"bayeswl {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
 
     s = sub.add_parser("simulate", help="simulate a shear catalogue of a field")
     s.add_argument("field", help="field YAML")
     s.add_argument("--out", required=True, help="catalogue (.h5 or .fits)")
-    s.add_argument("--seed", type=int, default=None, help="override the field's seed")
+    s.add_argument("--seed", type=_int_in(0, SEED_MAX), default=None,
+                   help="override the field's seed")  # fmt: skip
     s.add_argument(
         "--realisation",
-        type=int,
+        type=_int_in(0, 10**9),
         default=0,
         help="noise realisation k (seeded from the field's seed and k)",
     )
@@ -271,8 +295,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--model", required=True, help="model YAML (halos, priors, likelihood, sampler)")
     s.add_argument("--out", required=True, help="result file (.h5)")
-    s.add_argument("--seed", type=int, default=None, help="sampler seed (default: the model's)")
-    s.add_argument("--nlive", type=int, default=None, help="live points (default: the model's)")
+    s.add_argument("--seed", type=_int_in(0, SEED_MAX), default=None,
+                   help="sampler seed (default: the model's)")  # fmt: skip
+    s.add_argument("--nlive", type=_int_in(10, 100_000), default=None,
+                   help="live points (default: the model's)")  # fmt: skip
     s.add_argument("--resume", action="store_true", help="continue an interrupted fit")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_sky_options(s)
@@ -316,7 +342,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--masses", type=float, nargs="+", default=None, help="main M200 [M_sun]")
     s.add_argument("--configs", nargs="+", default=None, help="run only these configurations")
     s.add_argument(
-        "--nlive", type=int, default=None, help="live points of every fit (default: each model's)"
+        "--nlive",
+        type=_int_in(10, 100_000),
+        default=None,
+        help="live points of every fit (default: each model's)",
     )
     s.add_argument(
         "--form",
@@ -352,15 +381,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
     s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
-    s.add_argument("--nlive", type=int, default=None, help="live points of every fit")
+    s.add_argument("--nlive", type=_int_in(10, 100_000), default=None,
+                   help="live points of every fit")  # fmt: skip
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_bulleticity)
 
     s = sub.add_parser("make-bullet-sample", help="simulated clusters on the sky (FITS, RA/Dec)")
     s.add_argument("--out", required=True, help="folder for the FITS catalogues and clusters.yaml")
-    s.add_argument("--n", type=int, default=30, help="number of clusters")
+    s.add_argument("--n", type=_int_in(1, 100_000), default=30, help="number of clusters")
     s.add_argument("--offset", type=float, default=2.0, help="gas - DM radial offset [arcsec]")
-    s.add_argument("--seed", type=int, default=2013, help="seed of the whole sample")
+    s.add_argument("--seed", type=_int_in(0, SEED_MAX), default=2013,
+                   help="seed of the whole sample")  # fmt: skip
     s.set_defaults(func=_cmd_make_sample)
 
     s = sub.add_parser(
@@ -368,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="a survey-format FITS catalogue (RA/Dec, calibration columns) of a known cluster",
     )
     s.add_argument("--out", required=True, help="folder for survey.fits, columns.yaml, truth.yaml")
-    s.add_argument("--seed", type=int, default=2026, help="seed of the simulated field")
+    s.add_argument("--seed", type=_int_in(0, SEED_MAX), default=2026,
+                   help="seed of the simulated field")  # fmt: skip
     s.set_defaults(func=_cmd_make_survey_example)
 
     s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch")
@@ -389,23 +421,50 @@ def build_parser() -> argparse.ArgumentParser:
 _FILE_OUTPUTS = {"simulate", "plot-field", "fit"}
 
 
-class Terminated(BaseException):
-    """SIGTERM, raised where the process is, so that locks and temporaries are released."""
+#: the interruption waiting to be raised (see _on_signal), and the signal that asked for it
+_PENDING: list[type[BaseException]] = []
+_RECEIVED: list[int] = []
 
 
-def _on_sigterm(signum, frame):
-    raise Terminated
+def _on_signal(signum, frame):
+    """Ctrl-C or SIGTERM: raise KeyboardInterrupt or :class:`Terminated` where the process is.
+    An exception raised inside a callback run from C (a weakref's, a ``__del__``: h5py runs
+    them) would be printed and lost, so there it is raised again 50 ms later (SIGALRM) from
+    wherever the process is then; loops check :data:`TERMINATION` as well."""
+    if signum != signal.SIGALRM:
+        _PENDING[:] = [KeyboardInterrupt if signum == signal.SIGINT else Terminated]
+        _RECEIVED[:] = [signum]
+        TERMINATION.set()
+    if not _PENDING:
+        return
+    code = getattr(frame, "f_code", None)
+    if code is not None and (code.co_filename.endswith("weakref.py") or code.co_name == "__del__"):
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        return
+    raise _PENDING.pop()
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # -h, --version, or an argument error (printed in one line)
+        return int(exc.code or 0)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {}
+    if main_thread:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:  # a background job ignores Ctrl-C
+                previous[sig] = signal.signal(sig, _on_signal)
     try:
         return _main(args)
     finally:
-        if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGTERM, previous)
+        if main_thread:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            TERMINATION.clear()
+            _PENDING.clear()
+            _RECEIVED.clear()
 
 
 def _main(args) -> int:
@@ -424,11 +483,12 @@ def _main(args) -> int:
         print(f"bayeswl: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Terminated) as exc:
-        what = "SIGTERM" if isinstance(exc, Terminated) else "Ctrl-C"
+        sigterm = _RECEIVED == [signal.SIGTERM] or (not _RECEIVED and isinstance(exc, Terminated))
+        what = "SIGTERM" if sigterm else "Ctrl-C"
         again = " with --resume" if args.command == "fit" else ""
         print(f"bayeswl: interrupted ({what}); finished work is kept, rerun the same "
               f"command{again} to continue", file=sys.stderr)  # fmt: skip
-        return 143 if isinstance(exc, Terminated) else 130
+        return 143 if sigterm else 130
     except BrokenPipeError:  # `bayeswl summary --json | head`: the reader left, not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

@@ -6,17 +6,29 @@ message names the file, the key and the value. Defaults follow CONVENTIONS.
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import astropy.units as u
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from .cosmology import make_cosmology
-from .errors import BayeswlInputError
+from .errors import SEED_MAX, BayeswlInputError
+from .fileio import check_expanded_size
 from .priors import Circle, Fixed, Prior, Statement, parse_prior, prior_text
 from .profiles import get_profile
 from .regions import Region, parse_region
@@ -25,6 +37,23 @@ from .units import to_value
 MACCIO08 = "maccio08"
 #: the largest simulated catalogue (memory: K × N arrays in the likelihood)
 MAX_GALAXIES = 1e6
+#: the largest YAML file read (models, fields, runs, cluster files are a few kB)
+MAX_YAML_BYTES = 1 << 20
+
+
+def _not_bool(v):
+    """YAML's ``true``/``yes`` are booleans: not taken as 1 where a number is asked for."""
+    if isinstance(v, bool | np.bool_):
+        raise ValueError(f"expected a number, not the boolean {v}")
+    return v
+
+
+#: an integer that is not a boolean
+Int = Annotated[int, BeforeValidator(_not_bool)]
+#: a finite float that is not a boolean (no inf, no nan)
+Float = Annotated[float, BeforeValidator(_not_bool), AllowInfNan(False)]
+#: a seed: 0 <= seed <= SEED_MAX
+Seed = Annotated[int, BeforeValidator(_not_bool), Field(ge=0, le=SEED_MAX)]
 
 
 class _Strict(BaseModel):
@@ -39,6 +68,16 @@ class _Strict(BaseModel):
 def read_yaml(path: str | Path) -> dict:
     """A YAML mapping from ``path``; a missing file, bad syntax or non-mapping is one error line."""
     p = Path(path)
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise BayeswlInputError(f"cannot read: {exc.strerror}", source=str(p)) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise BayeswlInputError("not a regular file", source=str(p))
+    if st.st_size > MAX_YAML_BYTES:
+        raise BayeswlInputError(
+            f"{st.st_size} bytes: a YAML input is at most {MAX_YAML_BYTES}", source=str(p)
+        )
     try:
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -99,6 +138,9 @@ def parse_yaml_text(text: str, *, source: str) -> dict:
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise BayeswlInputError(f"malformed YAML: {where}{problem}", source=source) from None
+    except RecursionError:
+        raise BayeswlInputError("malformed YAML: nested too deeply", source=source) from None
+    check_expanded_size(data, source=source)
     if not isinstance(data, dict):
         raise BayeswlInputError(
             "expected a YAML mapping at the top level", source=source, value=type(data).__name__
@@ -155,15 +197,15 @@ class RedshiftSpec(_Strict):
     """Source redshifts: one value (``fixed``) or the p(z) ∝ z² exp[−(z/z*)^1.5] (``smail``)."""
 
     kind: Literal["fixed", "smail"] = "fixed"
-    z: float = Field(1.0, gt=0)
-    z_med: float = Field(1.0, gt=0)
+    z: Float = Field(1.0, gt=0)
+    z_med: Float = Field(1.0, gt=0)
 
 
 class GalaxySpec(_Strict):
-    density: float = Field(80.0, gt=0, le=10_000, description="background galaxies per arcmin²")
-    field_size: float = Field(200.0, gt=0, description="side of the square field [arcsec]")
+    density: Float = Field(80.0, gt=0, le=10_000, description="background galaxies per arcmin²")
+    field_size: Float = Field(200.0, gt=0, description="side of the square field [arcsec]")
     poisson: bool = False
-    sigma_int: float = Field(0.3, ge=0, lt=1)
+    sigma_int: Float = Field(0.3, ge=0, lt=1)
     redshift: RedshiftSpec = RedshiftSpec()
 
     @field_validator("field_size", mode="before")
@@ -185,8 +227,8 @@ class GalaxySpec(_Strict):
 
 
 class ContaminantSpec(_Strict):
-    shape_bias: float = Field(0.0, ge=0, lt=1, description="σ of the additive bias amplitude")
-    pixel_noise: float = Field(0.0, ge=0, lt=1, description="σ of per-galaxy noise amplitude")
+    shape_bias: Float = Field(0.0, ge=0, lt=1, description="σ of the additive bias amplitude")
+    pixel_noise: Float = Field(0.0, ge=0, lt=1, description="σ of per-galaxy noise amplitude")
     #: "spin2": the paper's A e^{2iψ}, A ~ N(0, pixel_noise) (not a 2-D Gaussian);
     #: "gaussian": N(0, pixel_noise) per component, the density the exact likelihood
     #: convolves with (CONVENTIONS), written to the catalogue as its sigma_e column
@@ -194,7 +236,7 @@ class ContaminantSpec(_Strict):
     #: a galaxy whose observed shape reaches |e| >= 1: "drop" it (and count it), as a shape
     #: catalogue would, or "keep" it (gaussian noise only: its sigma_e keeps it fittable)
     unmeasurable: Literal["drop", "keep"] = "drop"
-    member_fraction: float = Field(0.0, ge=0, le=10, description="members / background count")
+    member_fraction: Float = Field(0.0, ge=0, le=10, description="members / background count")
 
     @model_validator(mode="after")
     def _keep_needs_gaussian_noise(self):
@@ -214,8 +256,8 @@ class HaloSpec(_Strict):
 
 class FieldConfig(_Strict):
     name: str
-    seed: int
-    z_lens: float
+    seed: Seed
+    z_lens: Float
     cosmology: Any = None
     halos: tuple[HaloSpec, ...]
     galaxies: GalaxySpec
@@ -241,8 +283,20 @@ class FieldConfig(_Strict):
 _PARAM_UNITS_ALIAS = {"concentration": "c200"}
 
 
+#: halo names: they make parameter names ``halo.param``, HDF5 attributes and report labels
+_HALO_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
+
+
 def _halo_profile(name: str, spec: Any, *, source: str):
     """The key prefix, the mapping and the registered profile of one halo entry."""
+    if not isinstance(name, str) or not _HALO_NAME.fullmatch(name):
+        raise BayeswlInputError(
+            "a halo name must be a letter, then letters, digits or _ (at most 32; it names "
+            "parameters halo.param)",
+            source=source,
+            key="halos",
+            value=name,
+        )
     key = f"halos.{name}"
     spec = _require_mapping(spec, source=source, key=key)
     if "profile" not in spec:
@@ -307,7 +361,7 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
         if k not in data:
             raise BayeswlInputError("missing key", source=source, key=k)
     seed = data["seed"]
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
         raise BayeswlInputError(
             "seed must be a non-negative integer", source=source, key="seed", value=seed
         )
@@ -366,9 +420,9 @@ class LikelihoodSpec(_Strict):
     #: "exact": the probability of the observed shapes (calibrated); "option7": Lenstool's
     #: source-plane χ², the paper's (its posteriors are too wide), see bayeswl.likelihood
     form: Literal["exact", "option7"] = "exact"
-    sigma_int: float = Field(0.3, gt=0, lt=1)
-    sigma_shape: float = Field(0.0, ge=0, lt=1)
-    z_source: float | Literal["per_galaxy"] = 1.0
+    sigma_int: Float = Field(0.3, gt=0, lt=1)
+    sigma_shape: Float = Field(0.0, ge=0, lt=1)
+    z_source: Float | Literal["per_galaxy"] = 1.0
     exclude_members: bool = False
     #: galaxies inside any of these regions are left out: ``circle(x, y, r_min)`` (the strong-
     #: lensing core about an X-ray peak or a BCG) or ``polygon(x1, y1, ...)`` (a mask), arcsec
@@ -425,27 +479,33 @@ class SamplerSpec(_Strict):
     #: f_live, n_networks and seed, the other settings are dynesty's)
     engine: Literal["dynesty", "nautilus"] = "dynesty"
     method: Literal["static", "dynamic"] = "static"
-    nlive: int = Field(200, ge=10, le=100_000)
+    nlive: Int = Field(200, ge=10, le=100_000)
     bound: Literal["none", "single", "multi", "balls", "cubes"] = "multi"
     sample: Literal["unif", "rwalk", "slice", "rslice"] = "rwalk"
-    walks: int | None = Field(25, ge=1)
-    slices: int | None = Field(None, ge=1)
-    queue_size: int = Field(40, ge=1, description="rwalk chains advanced together, batched")
-    facc: float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")
-    dlogz: float = Field(
+    walks: Int | None = Field(25, ge=1, le=100_000)
+    slices: Int | None = Field(None, ge=1, le=100_000)
+    queue_size: Int = Field(
+        40, ge=1, le=100_000, description="rwalk chains advanced together, batched"
+    )
+    facc: Float | None = Field(0.3, gt=0, le=1, description="rwalk target acceptance")
+    dlogz: Float = Field(
         0.5, gt=0, description="stop when the live points could raise ln Z by less than this"
     )
-    nlive_batch: int | None = Field(None, ge=10, description="dynamic: live points per batch")
-    maxbatch: int | None = Field(None, ge=0, description="dynamic: number of batches")
-    pfrac: float = Field(0.8, ge=0, le=1, description="dynamic: posterior share of the weight")
-    maxcall: int | None = Field(None, ge=1)
-    n_eff: int = Field(10_000, ge=100, description="nautilus: effective posterior samples wanted")
-    f_live: float = Field(
+    nlive_batch: Int | None = Field(
+        None, ge=10, le=100_000, description="dynamic: live points per batch"
+    )
+    maxbatch: Int | None = Field(None, ge=0, le=10_000, description="dynamic: number of batches")
+    pfrac: Float = Field(0.8, ge=0, le=1, description="dynamic: posterior share of the weight")
+    maxcall: Int | None = Field(None, ge=1, le=10**12)
+    n_eff: Int = Field(
+        10_000, ge=100, le=10**7, description="nautilus: effective posterior samples wanted"
+    )
+    f_live: Float = Field(
         0.01, gt=0, lt=1, description="nautilus: evidence share left in the live set"
     )
-    n_networks: int = Field(4, ge=1, description="nautilus: networks per bound")
-    seed: int = Field(0, ge=0)
-    checkpoint_every: float = Field(60.0, gt=0, description="seconds")
+    n_networks: Int = Field(4, ge=1, le=64, description="nautilus: networks per bound")
+    seed: Seed = 0
+    checkpoint_every: Float = Field(60.0, gt=0, le=1e6, description="seconds")
 
     @model_validator(mode="after")
     def _queue_within_live_points(self):

@@ -35,10 +35,10 @@ def make_cosmology(spec: str | dict | None = None) -> apc.FLRW:
     if spec is None:
         spec = DEFAULT_COSMOLOGY
     if isinstance(spec, dict):
-        key = tuple(sorted(spec.items()))
         try:
+            key = tuple(sorted(spec.items()))
             hash(key)
-        except TypeError:  # a list-valued parameter (e.g. m_nu): built each time
+        except TypeError:  # a list-valued parameter (e.g. m_nu), odd keys: built (or refused)
             return _make_cosmology(spec)
         return _cosmology_from_items(key)
     return _make_cosmology(spec)
@@ -52,7 +52,31 @@ def _cosmology_from_items(items: tuple) -> apc.FLRW:
     return _make_cosmology(dict(items))
 
 
+#: physical ranges of the parameters a cosmology mapping may set (open at 0 for H0)
+_RANGES = {"H0": (0.0, 200.0), "Om0": (0.0, 1.0), "Ode0": (0.0, 2.0), "Ob0": (0.0, 1.0),
+           "Tcmb0": (0.0, 10.0)}  # fmt: skip
+
+
 def _make_cosmology(spec: str | dict) -> apc.FLRW:
+    if not isinstance(spec, str | dict):
+        raise BayeswlInputError(
+            "expected a name (Planck18) or a mapping {name, H0, Om0, ...}",
+            key="cosmology",
+            value=spec,
+        )
+    if isinstance(spec, dict):
+        for k, v in spec.items():
+            if not isinstance(k, str):
+                raise BayeswlInputError("parameter names are strings", key="cosmology", value=k)
+            if k in _RANGES:
+                lo, hi = _RANGES[k]
+                ok = isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+                if not ok or not (lo < v <= hi if k == "H0" else lo <= v <= hi):
+                    raise BayeswlInputError(
+                        f"must be a number in {'(' if k == 'H0' else '['}{lo:g}, {hi:g}]",
+                        key=f"cosmology.{k}",
+                        value=v,
+                    )
     if isinstance(spec, str):
         if spec in apc.realizations.available:
             return getattr(apc, spec)
@@ -68,7 +92,7 @@ def _make_cosmology(spec: str | dict) -> apc.FLRW:
         raise BayeswlInputError("unknown astropy cosmology class", key="cosmology.name", value=name)
     try:
         return cls(**spec)
-    except TypeError as exc:
+    except (TypeError, ValueError, u.UnitsError) as exc:
         raise BayeswlInputError(
             f"bad cosmology parameters: {exc}", key="cosmology", value=spec
         ) from None

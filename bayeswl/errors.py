@@ -1,4 +1,11 @@
-"""One exception type for every bad input, so the CLI can print it as one line."""
+"""One exception type for every bad input, so the CLI can print it as one line; and how a
+SIGTERM reaches the code that must clean up."""
+
+import threading
+
+#: the largest seed anywhere (field, run, sampler, command line): result files and catalogues
+#: store seeds as signed 64-bit integers, so a larger one could not be saved after a fit
+SEED_MAX = 2**63 - 1
 
 
 class BayeswlInputError(ValueError):
@@ -27,3 +34,18 @@ class BayeswlInputError(ValueError):
         super().__init__(" ".join(text.split()))
         self.source, self.key, self.value = source, key, value
         self.message = message
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is (as Ctrl-C raises KeyboardInterrupt), so that
+    locks and temporaries are released on the way out."""
+
+
+#: set by the command line's SIGTERM handler; loops check it too, because an exception raised
+#: by a signal handler inside a C extension's callback (h5py's) can be swallowed there
+TERMINATION = threading.Event()
+
+
+def raise_if_terminated() -> None:
+    if TERMINATION.is_set():
+        raise Terminated

@@ -163,6 +163,40 @@ def stale_temporaries(root: Path, *, names: Callable[[str], bool] = lambda n: Tr
     return out
 
 
+#: nodes (mappings, lists, scalars) that data read from YAML or metadata may expand to
+MAX_NODES = 200_000
+
+
+def check_expanded_size(data: object, *, source: str, limit: int = MAX_NODES) -> None:
+    """Refuse data whose full expansion exceeds ``limit`` nodes. YAML aliases share one object
+    many times ("billion laughs": 9 aliases of 9 aliases ... of a short list); anything that
+    later copies, dumps or walks it would build all of it. Sizes are counted per shared object
+    once, without expanding anything."""
+    sizes: dict[int, int] = {}
+
+    def size(obj: object, depth: int) -> int:
+        if depth > 100:
+            raise BayeswlInputError("nested more than 100 levels deep", source=source)
+        if not isinstance(obj, dict | list | tuple):
+            return 1
+        known = sizes.get(id(obj))
+        if known is not None:
+            return known
+        items = [*obj.keys(), *obj.values()] if isinstance(obj, dict) else obj
+        total = 1
+        for item in items:
+            total += size(item, depth + 1)
+            if total > limit:
+                raise BayeswlInputError(
+                    f"expands to more than {limit} values (YAML aliases repeated within aliases?)",
+                    source=source,
+                )
+        sizes[id(obj)] = total
+        return total
+
+    size(data, 0)
+
+
 def file_sha256(path: str | Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:

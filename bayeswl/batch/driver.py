@@ -9,7 +9,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..catalogue import write_catalogue
-from ..errors import BayeswlInputError
+from ..errors import BayeswlInputError, raise_if_terminated
 from ..results import write_result
 from .executors import choose_executor
 from .runspec import RunSpec, load_run
@@ -99,6 +99,7 @@ def _run_locked(store, keys, fn, make_payload, *, workers, dask, scheduler, prog
                     failed += not _store_outcome(store, key, outcome)
                     bar.update(1)
                     bar.set_postfix(failed=failed)
+                    raise_if_terminated()
             except BaseException:  # Ctrl-C, SIGTERM, disk full: stop the workers now
                 executor.close(abort=True)
                 raise

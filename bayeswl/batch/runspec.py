@@ -17,13 +17,20 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from ..config import field_from_dict, fit_queue_to_live_set, model_from_dict, read_yaml
+from ..config import (
+    SEED_MAX,
+    field_from_dict,
+    fit_queue_to_live_set,
+    model_from_dict,
+    read_yaml,
+)
 from ..errors import BayeswlInputError
 from ..fileio import safe_name
 from ..model import ModelSpace
@@ -129,14 +136,11 @@ class RunSpec:
         """A smaller grid of the same study (command-line ``--realisations`` etc.)."""
         out = copy.copy(self)
         if realisations is not None:
-            if realisations < 1:
-                raise BayeswlInputError(
-                    "must be a positive integer", source="command line", key="--realisations",
-                    value=realisations,
-                )  # fmt: skip
-            out.realisations = int(realisations)
+            out.realisations = check_realisations(
+                realisations, source="command line", key="--realisations"
+            )
         if masses is not None:
-            out.masses = [float(m) for m in masses]
+            out.masses = check_masses(masses, source="command line", key="--masses")
         if configs is not None:
             unknown = [c for c in configs if c not in self.configs]
             if unknown:
@@ -234,6 +238,53 @@ class RunSpec:
         )
 
 
+#: main-halo masses a study may ask for [M_sun]
+MASS_RANGE = (1e10, 1e17)
+#: realisations per grid point, and tasks per run, that a run may ask for
+MAX_REALISATIONS = 1_000_000
+MAX_TASKS = 10_000_000
+
+
+def mass_label(mass: float) -> str:
+    """The folder of a main-halo mass in the run directory: ``m8e14``, ``m1.25e14``."""
+    return f"m{mass:.4g}".replace("+", "")
+
+
+def check_masses(masses: list, *, source: str, key: str) -> list[float]:
+    """Main-halo masses: finite numbers (not booleans) in :data:`MASS_RANGE`, whose folder
+    labels (:func:`bayeswl.batch.tasks.mass_label`, 4 significant digits) all differ."""
+    out = []
+    for raw in masses:
+        try:  # YAML 1.1 reads 8.0e14 (no sign in the exponent) as a string
+            m = float(raw) if not isinstance(raw, bool) else math.nan
+        except (TypeError, ValueError):
+            m = math.nan
+        if not np.isfinite(m) or not MASS_RANGE[0] <= m <= MASS_RANGE[1]:
+            raise BayeswlInputError(
+                f"a mass must be a number from {MASS_RANGE[0]:.0e} to {MASS_RANGE[1]:.0e} M_sun",
+                source=source, key=key, value=raw,
+            )  # fmt: skip
+        out.append(m)
+    labels: dict[str, float] = {}
+    for m in out:
+        if mass_label(m) in labels:
+            raise BayeswlInputError(
+                f"masses {labels[mass_label(m)]:g} and {m:g} share the folder {mass_label(m)} "
+                "(4 significant digits): make them differ there or drop one",
+                source=source, key=key, value=m,
+            )  # fmt: skip
+        labels[mass_label(m)] = m
+    return out
+
+
+def check_realisations(n: object, *, source: str, key: str) -> int:
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_REALISATIONS:
+        raise BayeswlInputError(
+            f"must be an integer from 1 to {MAX_REALISATIONS}", source=source, key=key, value=n
+        )
+    return n
+
+
 def _resolve(base: Path, p: str) -> Path:
     q = Path(p)
     return q if q.is_absolute() else (base / q)
@@ -293,12 +344,8 @@ def load_run(path: str | Path) -> RunSpec:
     masses = data.get("masses", [0.0]) if calibration_raw is not None else data["masses"]
     if not isinstance(masses, list) or not masses:
         raise BayeswlInputError("expected a non-empty list", source=src, key="masses", value=masses)
-    try:
-        masses = [float(m) for m in masses]
-    except (TypeError, ValueError):
-        raise BayeswlInputError(
-            "masses must be numbers [M_sun]", source=src, key="masses", value=masses
-        ) from None
+    if calibration_raw is None:
+        masses = check_masses(masses, source=src, key="masses")
     models = {}
     mlist = data["models"] if isinstance(data["models"], list) else [data["models"]]
     if not mlist:
@@ -319,15 +366,11 @@ def load_run(path: str | Path) -> RunSpec:
         model_from_dict(md, source=f"{src} [models[{i}] = {m}]")  # validate now
         models[name] = md
     seed = data.get("seed", 0)
-    if not isinstance(seed, int) or seed < 0:
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
         raise BayeswlInputError(
-            "seed must be a non-negative integer", source=src, key="seed", value=seed
+            f"seed must be an integer from 0 to {SEED_MAX}", source=src, key="seed", value=seed
         )
-    nreal = data.get("realisations", 1)
-    if not isinstance(nreal, int) or nreal < 1:
-        raise BayeswlInputError(
-            "must be a positive integer", source=src, key="realisations", value=nreal
-        )
+    nreal = check_realisations(data.get("realisations", 1), source=src, key="realisations")
     calibration = None
     if calibration_raw is not None:
         if "masses" in data:

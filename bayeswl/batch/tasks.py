@@ -21,7 +21,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .runspec import RunSpec
+from ..errors import BayeswlInputError
+from .runspec import MAX_TASKS, RunSpec, mass_label
 
 THREAD_VARS = (
     "OMP_NUM_THREADS",
@@ -40,10 +41,6 @@ def pin_threads() -> None:
 
 def _crc(s: str) -> int:
     return zlib.crc32(s.encode())
-
-
-def mass_label(mass: float) -> str:
-    return f"m{mass:.4g}".replace("+", "")
 
 
 @dataclass(frozen=True)
@@ -87,6 +84,14 @@ def calibration_seed(run_seed: int, config: str, k: int) -> int:
 
 
 def make_tasks(run: RunSpec) -> list[Task]:
+    n = len(run.configs) * len(run.masses) * run.realisations * len(run.models)
+    if n > MAX_TASKS:
+        raise BayeswlInputError(
+            f"{n} tasks (configs x masses x realisations x models) exceed {MAX_TASKS}",
+            source=run.source,
+            key="realisations",
+            value=run.realisations,
+        )
     return [
         Task(c, m, k, mod, field_seed(run.seed, c, m), sampler_seed(run.seed, c, m, k, mod))
         for c in run.configs
