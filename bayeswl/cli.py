@@ -115,7 +115,7 @@ def _cmd_fit(a) -> int:
     from .fit import fit_catalogue
 
     for given, what in ((a.catalogue, "catalogue"), (a.model, "model file")):
-        if Path(a.out).resolve() == Path(given).resolve():
+        if os.path.realpath(a.out) == os.path.realpath(given):  # no error on a symlink loop
             raise BayeswlInputError(
                 f"--out would overwrite the {what}", key="--out", value=a.out, source="command line"
             )

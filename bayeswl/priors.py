@@ -159,6 +159,10 @@ def concentric_disc(u, x0, y0, radius):
     return out
 
 
+#: the largest circle prior [arcsec] (a few degrees: its area must stay a float)
+MAX_RADIUS = 1e5
+
+
 @dataclass(frozen=True)
 class Circle(Prior):
     """Uniform inside the disc of ``radius`` about (x0, y0): a joint prior on (x, y)."""
@@ -169,8 +173,8 @@ class Circle(Prior):
     ndim: ClassVar[int] = 2
 
     def __post_init__(self):
-        if not self.radius > 0:
-            raise ValueError(f"radius must be > 0, got {self.radius}")
+        if not 0 < self.radius <= MAX_RADIUS:
+            raise ValueError(f"radius must be in (0, {MAX_RADIUS:g}] arcsec, got {self.radius}")
 
     def transform(self, u):
         """Shirley & Chiu (1997) concentric map of the unit square onto the disc.

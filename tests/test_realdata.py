@@ -224,3 +224,43 @@ def test_bulleticity_recovers_injected_offset(tmp_path):
     assert (tmp_path / "report/bulleticity.png").read_bytes()[:4] == b"\x89PNG"
     kpc = s["kpc_per_arcsec_mean"]
     assert kpc == pytest.approx(6.68, rel=0.01)  # proper kpc per arcsec at z = 0.6 (H0 = 70)
+
+
+def test_bulleticity_rerun_refits_a_cluster_whose_catalogue_changed(tmp_path, capsys):
+    """A rerun keeps the fits of unchanged clusters and fits again (old result set aside) one
+    whose catalogue changed; a cluster name that is a path is refused."""
+    import shutil
+
+    import yaml
+    from astropy.table import Table
+
+    from bayeswl.realdata.fit_clusters import run_bulleticity
+
+    spec = yaml.safe_load((DATA / "bullet_sample/clusters.yaml").read_text())
+    spec["clusters"] = spec["clusters"][:2]
+    spec["defaults"]["model"]["sampler"]["nlive"] = 40
+    for c in spec["clusters"]:
+        shutil.copy(DATA / "bullet_sample" / c["catalogue"], tmp_path / c["catalogue"])
+    path = tmp_path / "clusters.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "out"
+    run_bulleticity(path, out, workers=1, progress=False)
+    results = {c["name"]: out / f"results/{c['name']}/data/{c['name']}_model/r0000.h5"
+               for c in spec["clusters"]}  # fmt: skip
+    before = {n: p.stat().st_mtime_ns for n, p in results.items()}
+    capsys.readouterr()
+    cat = tmp_path / spec["clusters"][1]["catalogue"]
+    t = Table.read(cat, hdu=1)
+    t[:-20].write(cat, overwrite=True)  # twenty galaxies fewer
+    res = run_bulleticity(path, out, workers=1, progress=False)
+    err = capsys.readouterr().err
+    assert res["fits"] == {"total": 2, "done": 2, "failed": 0, "ran": 1}
+    assert "cluster sim01: catalogue changed since its fit; fitting it again" in err
+    assert results["sim00"].stat().st_mtime_ns == before["sim00"]
+    assert results["sim01"].stat().st_mtime_ns != before["sim01"]
+    assert len(list((out / "superseded").rglob("r0000.h5"))) == 1
+    spec["clusters"][0]["name"] = "../../../outside/X"
+    path.write_text(yaml.safe_dump(spec))
+    with pytest.raises(BayeswlInputError, match=r"clusters\[0\].name: a name must be"):
+        run_bulleticity(path, out, workers=1, progress=False)
+    assert not (tmp_path.parent / "outside").exists()

@@ -211,12 +211,24 @@ class RunStore:
 
     def register_tasks(self, keys: list[str]) -> None:
         path = self.root / "tasks.json"
-        known = set(json.loads(path.read_text())) if path.exists() else set()
-        write_text_atomic(path, json.dumps(sorted(known | set(keys))))
+        write_text_atomic(path, json.dumps(sorted(set(self.all_tasks()) | set(keys))))
 
     def all_tasks(self) -> list[str]:
+        """Every task key ever asked for in DIR; a damaged ``tasks.json`` is a one-line error."""
         path = self.root / "tasks.json"
-        return json.loads(path.read_text()) if path.exists() else []
+        if not path.exists():
+            return []
+        try:
+            keys = json.loads(path.read_text())
+        except (OSError, ValueError):
+            keys = None
+        if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+            raise BayeswlInputError(
+                "damaged (not a JSON list of task keys); rerun the batch with --restart, or "
+                "restore it",
+                source=str(path),
+            )
+        return [checked_key(k, self.root) for k in keys]
 
     # -- state ---------------------------------------------------------------------------------
     def is_done(self, key: str) -> bool:

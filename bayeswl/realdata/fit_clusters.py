@@ -8,6 +8,9 @@ to ``DIR/report`` (``bulleticity.md``, ``bulleticity.json``, ``bulleticity.png``
 from __future__ import annotations
 
 import json
+import os
+import sys
+from datetime import UTC, datetime
 from pathlib import Path
 
 import yaml
@@ -16,6 +19,8 @@ from ..analysis.bulleticity import measure, stack
 from ..batch.driver import run_tasks
 from ..batch.store import RunStore
 from ..batch.tasks import execute_observed
+from ..errors import BayeswlInputError
+from ..fit import catalogue_data_sha256
 from ..results import load_result
 from .clusters import Cluster, load_clusters
 
@@ -46,6 +51,34 @@ def _payload(c: Cluster, nlive: int | None) -> dict:
     }
 
 
+def _set_aside_if_changed(store: RunStore, key: str, c: Cluster, nlive: int | None) -> None:
+    """A cluster fitted before whose catalogue (its galaxies), model or live-point count has
+    changed since: its old result moves to ``superseded/TIME/`` (kept, never deleted) and the
+    cluster is fitted again, said in one line."""
+    path = store.result_path(key)
+    if not path.exists():
+        return
+    try:
+        old = load_result(path)
+    except BayeswlInputError:
+        return  # damaged: the batch machinery moves it aside and refits it
+    changed = []
+    if old.attrs.get("catalogue_data_sha256") != catalogue_data_sha256(c.read_catalogue()):
+        changed.append("catalogue")
+    if old.provenance.get("model_yaml") != yaml.safe_dump(c.model_dict(), sort_keys=False):
+        changed.append("model")
+    sampler = json.loads(old.provenance.get("sampler_json") or "{}")
+    if nlive is not None and sampler.get("nlive") != nlive:
+        changed.append("--nlive")
+    if not changed:
+        return
+    dest = store.root / "superseded" / datetime.now(UTC).strftime("%Y%m%dT%H%M%S") / f"{key}.h5"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(path, dest)
+    print(f"bayeswl: cluster {c.name}: {', '.join(changed)} changed since its fit; fitting it "
+          f"again (old result in {dest})", file=sys.stderr)  # fmt: skip
+
+
 def run_bulleticity(
     path: Path, out: Path, *, workers=None, dask=None, scheduler=None, nlive=None, progress=None
 ) -> dict:
@@ -53,6 +86,9 @@ def run_bulleticity(
     store = RunStore(out)
     store.open(text, str(path))
     by_key = {_key(c): c for c in clusters}
+    with store.locked():
+        for k, c in by_key.items():
+            _set_aside_if_changed(store, k, c, nlive)
     summary = run_tasks(
         store,
         list(by_key),
