@@ -75,6 +75,10 @@ def _sniff(path: Path) -> str:
     return fmt
 
 
+class DroppedRowsWarning(UserWarning):
+    """Rows of a catalogue were left out (NaN, |e| >= 1, outside the field, no usable z)."""
+
+
 def read_catalogue(path: str | Path, sky=None) -> Table:
     """Read a catalogue (HDF5 or FITS as :func:`write_catalogue` writes them, or CSV/ECSV with
     the same columns) and check that it can be fitted; every problem is one line.
@@ -198,6 +202,8 @@ def validate_catalogue(table: Table, *, source: str) -> None:
                 key=col,
             )
         bad = ~np.isfinite(np.asarray(c, dtype=float))
+        if col == "z":  # NaN: no usable z; only a fit that uses z leaves the galaxy out
+            bad &= ~np.isnan(np.asarray(c, dtype=float))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise BayeswlInputError(

@@ -132,9 +132,12 @@ def _cmd_fit(a) -> int:
         progress=None if not a.quiet else False,
     )
     print(
-        f"{a.out}: ln Z = {res.logz:.2f} ± {res.logzerr:.2f}, ncall {res.attrs['ncall']}, "
+        f"{a.out}: ln Z = {res.logz:.2f} ± {res.logzerr:.2f}, ln B vs no lens "
+        f"{res.attrs['ln_b_vs_no_lens']:.1f}, ncall {res.attrs['ncall']}, "
         f"{res.attrs['runtime_s']:.1f} CPU-s"
     )
+    for w in json.loads(res.attrs["warnings_json"]):
+        print(f"bayeswl: warning: {w}", file=sys.stderr)
     return 0
 
 

@@ -137,8 +137,12 @@ def fit_catalogue(
         "sampler_json": json.dumps(settings.model_dump()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+    evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
+    logz_none = loglike.no_lens_logl()
     attrs = {
-        **corrected_evidence(run.logz, run.logzerr, space, volume),
+        **evidence,
+        "logz_no_lens": logz_none,
+        "ln_b_vs_no_lens": evidence["logz"] - logz_none,
         "information": run.information,
         "ncall": run.ncall,
         "niter": run.niter,
@@ -153,6 +157,9 @@ def fit_catalogue(
         "polish_nfev": polished.nfev,
         "polish_converged": polished.converged,
     }
+    diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"])
+    attrs["shear_profile_json"] = json.dumps(diag["profile"])
+    attrs["warnings_json"] = json.dumps(diag["warnings"])
     sky = None
     if "centre_ra" in table.meta and "centre_dec" in table.meta:
         from astropy.coordinates import SkyCoord
@@ -189,6 +196,16 @@ def fit_catalogue(
         ckpt.unlink(missing_ok=True)
         _fingerprint_path(ckpt).unlink(missing_ok=True)
     return result
+
+
+def fit_diagnostics(loglike, theta_ml: np.ndarray, ln_b: float) -> dict:
+    """The shear profile about the model's first halo at the ML point and the sanity warnings
+    (:mod:`bayeswl.analysis.shear_profile`), stored with the result (``shear_profile_json``,
+    ``warnings_json``) and printed by ``bayeswl fit`` and ``summary``."""
+    from .analysis.shear_profile import fitted_profile, main_centre, sanity_warnings
+
+    profile = fitted_profile(loglike, theta_ml, main_centre(loglike, theta_ml))
+    return {"profile": profile, "warnings": sanity_warnings(profile, ln_b)}
 
 
 def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str, str]:

@@ -159,6 +159,17 @@ def delens_shape(
     return _transform(e_image, gamma, one_minus_kappa, -1.0)
 
 
+def epsilon_to_chi(eps: np.ndarray) -> np.ndarray:
+    """χ = 2ε / (1 + |ε|²) for complex ε-type (a−b)/(a+b) ellipticities."""
+    return 2.0 * eps / (1.0 + np.abs(eps) ** 2)
+
+
+def chi_to_epsilon(chi: np.ndarray) -> np.ndarray:
+    """The inverse: ε = χ / (1 + √(1 − |χ|²)). For |g| < 1, ⟨ε⟩ = g over isotropic sources
+    (Seitz & Schneider 1997), so ε is the reduced-shear estimator of a profile."""
+    return chi / (1.0 + np.sqrt(1.0 - np.abs(chi) ** 2))
+
+
 def tangential_cross(
     gamma: np.ndarray, x: np.ndarray, y: np.ndarray, x0: float = 0.0, y0: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -24,12 +24,14 @@ shapes in one compiled loop. The compiled path is used whenever every profile ha
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import noise
 from ._numba import HAVE_NUMBA, njit
+from .catalogue import DroppedRowsWarning
 from .errors import BayeswlInputError
 from .lensing import (
     delens_log_jacobian,
@@ -170,6 +172,14 @@ class ShearLikelihood:
                 lj = delens_log_jacobian(self._e1, self._e2, self._root, g1, g2, om, den)
             out += np.sum(lj, axis=1)
         return out
+
+    def no_lens_logl(self) -> float:
+        """ln L of the same galaxies with no lens (κ = γ = 0 everywhere): the no-lens model has
+        no parameters, so this is its evidence ln Z exactly (same form, σ, noise, selection)."""
+        zero = np.zeros((1, self.x.size))
+        with np.errstate(all="ignore"):
+            return float(self.shape_terms(zero, zero.astype(complex))[0]
+                         + self.log_norm)  # fmt: skip
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         with np.errstate(all="ignore"):  # non-finite values become -inf in batch()
@@ -518,6 +528,18 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
                 key="likelihood.exclude_regions",
                 value=", ".join(spec.exclude_regions),
             )
+    if spec.z_source == "per_galaxy" and "z" in table.colnames:
+        no_z = ~np.isfinite(np.asarray(table["z"], dtype=float)) & use
+        if no_z.any():
+            warnings.warn(
+                f"{source}: {int(no_z.sum())} of {int(use.sum())} galaxies without a usable z "
+                "left out (likelihood.z_source: per_galaxy)",
+                DroppedRowsWarning,
+                stacklevel=2,
+            )
+            use &= ~no_z
+            if not use.any():
+                raise BayeswlInputError("no galaxy has a usable z", source=source, key="z")
     x = np.ascontiguousarray(np.asarray(table["x"], dtype=float)[use])
     y = np.ascontiguousarray(np.asarray(table["y"], dtype=float)[use])
     e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]

@@ -36,6 +36,15 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("logzerr", "attr", "1σ error of logz (sampler error and prior-volume error in quadrature)"),
     ("logz_sampler", "attr", "ln evidence as returned by dynesty, before the statement correction"),
     ("log_prior_volume", "attr", "ln of the prior mass where the statements hold (0 if none)"),
+    ("logz_no_lens", "attr", "ln Z of the no-lens model (κ = γ = 0; no parameters: its ln L)"),
+    ("ln_b_vs_no_lens", "attr", "logz − logz_no_lens: the detection significance of the model"),
+    (
+        "shear_profile_json",
+        "attr",
+        "JSON: binned g_t, g_× about the first halo at ml_polished, "
+        "errors, the model's g_t, χ² to zero (bayeswl.analysis.shear_profile)",
+    ),
+    ("warnings_json", "attr", "JSON list: sanity warnings (no detection, radial or cross shear)"),
     ("information", "attr", "Kullback-Leibler information H [nats]"),
     ("ncall", "attr", "likelihood calls"),
     ("niter", "attr", "nested-sampling iterations"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -45,10 +46,17 @@ def summarise(res: FitResult) -> dict:
                 for i, h in enumerate(res.sky["halos"])
             },
         }
+    ln_b = res.attrs.get("ln_b_vs_no_lens")
+    detection = None
+    if ln_b is not None:
+        detection = {"ln_b": float(ln_b), "logz_no_lens": float(res.attrs["logz_no_lens"]),
+                     **wording(float(ln_b))}  # fmt: skip
     return {
         "model": res.attrs.get("model_name"),
         "logz": res.logz,
         "logzerr": res.logzerr,
+        "vs_no_lens": detection,
+        "warnings": json.loads(res.attrs.get("warnings_json", "[]")),
         "ncall": int(res.attrs["ncall"]),
         "information": float(res.attrs["information"]),
         "params": params,
@@ -63,6 +71,11 @@ def format_summary(s: dict) -> str:
         f"(H = {s['information']:.2f} nats, ncall {s['ncall']})",
         f"{'parameter':<12}{'ML':>12}{'MAP':>12}{'mean':>12}{'median':>12}{'std':>11}{'truth':>12}",
     ]
+    d = s.get("vs_no_lens")
+    if d:
+        who = "the model" if d["favours"] == "A" else "no lens"
+        lines.insert(1, f"vs no lens (ln Z {d['logz_no_lens']:.3f}): ln B = {d['ln_b']:+.2f}, "
+                        f"{d['kass_raftery']} for {who} (Kass & Raftery)")  # fmt: skip
     for n, e in s["params"].items():
         t = "" if e["truth"] is None else f"{e['truth']:.4g}"
         lines.append(
@@ -88,6 +101,7 @@ def format_summary(s: dict) -> str:
             parts = ", ".join(f"{k} ({v['ra']:.6f}, {v['dec']:+.6f})" for k, v in by.items()
                               if k in ("ml", "mean"))  # fmt: skip
             lines.append(f"  {halo}: {parts}")
+    lines += [f"warning: {w}" for w in s.get("warnings") or []]
     return "\n".join(lines)
 
 

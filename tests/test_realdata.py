@@ -84,13 +84,46 @@ def test_bad_rows_dropped_and_counted(simulated, tmp_path):
     sky["ERR"] = np.full(len(sky), 0.05)
     sky.write(tmp_path / "bad.fits")
     cols = ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2", sigma_e="ERR")
-    with pytest.warns(
-        DroppedRowsWarning,
-        match="dropped 3 of 889 rows \\(1 non-finite, 1 with \\|e\\| >= 1, 1 outside the field\\)",
-    ):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         t = read_sky_catalogue(tmp_path / "bad.fits", cols, CENTRE, field_size=200)
-    assert len(t) == 886 and t.meta["dropped"] == {"non_finite": 1, "e_ge_1": 1, "outside": 1}
+    said = [str(w.message) for w in caught]
+    assert all(issubclass(w.category, DroppedRowsWarning) for w in caught), said  # no numpy noise
+    assert said == [
+        f"{tmp_path / 'bad.fits'}: dropped 1 of 889 rows: a non-finite position, shape or error",
+        f"{tmp_path / 'bad.fits'}: dropped 1 of 889 rows: |e| >= 1 (as chi)",
+        f"{tmp_path / 'bad.fits'}: dropped 1 of 889 rows: outside the field",
+    ]
+    assert len(t) == 886 and t.meta["dropped"] == {"non_finite": 1, "weight_le_0": 0,
+                                                   "e_ge_1": 1, "outside": 1}  # fmt: skip
     assert np.all(t["sigma_e"] == 0.05)
+
+
+def test_rows_by_cause_in_a_survey_catalogue(simulated, tmp_path):
+    """ε shapes are tested against |ε| < 1 before conversion (|ε| = 1.3 is a |χ| of 0.97);
+    weight 0 is its own cause; a -99 sentinel is refused unless declared; a bad z is only
+    left out by a fit that uses z."""
+    sky = _sky_table(simulated)
+    eps = chi_to_epsilon(np.asarray(sky["E1"]) + 1j * np.asarray(sky["E2"]))
+    sky["E1"], sky["E2"] = eps.real, eps.imag
+    sky["E1"][:5], sky["E2"][:5] = 1.3, 0.0
+    sky["W"] = np.full(len(sky), 400.0)
+    sky["W"][5:7] = 0.0
+    sky["Z"] = np.full(len(sky), 1.0)
+    sky["Z"][7:10] = -99.0
+    sky.write(tmp_path / "kids.fits")
+    cols = ColumnMap(ra="RA", dec="DEC", e1="E1", e2="E2", ellipticity="epsilon", weight="W",
+                     z="Z")  # fmt: skip
+    says = r"columns.z: 3 rows hold -99, a missing-value sentinel\? Declare it \(columns.missing"
+    with pytest.raises(BayeswlInputError, match=says):
+        read_sky_catalogue(tmp_path / "kids.fits", cols, CENTRE)
+    cols = ColumnMap(**{**cols.model_dump(), "missing": (-99.0,)})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t = read_sky_catalogue(tmp_path / "kids.fits", cols, CENTRE)
+    assert any("3 rows without a usable z" in str(w.message) for w in caught)
+    assert t.meta["dropped"] == {"non_finite": 0, "weight_le_0": 2, "e_ge_1": 5, "outside": 0}
+    assert len(t) == len(sky) - 7 and int(np.isnan(t["z"]).sum()) == 3
 
 
 def test_missing_column_is_one_line_error(simulated, tmp_path):

@@ -22,8 +22,10 @@ from astropy.coordinates import SkyCoord
 from astropy.table import Table
 from pydantic import BaseModel, ConfigDict
 
+from ..catalogue import DroppedRowsWarning  # noqa: F401  (re-exported)
 from ..config import pydantic_validate, read_yaml
 from ..errors import BayeswlInputError
+from ..lensing import chi_to_epsilon, epsilon_to_chi  # noqa: F401  (re-exported)
 from ..units import is_plain_number, to_value
 
 
@@ -42,6 +44,8 @@ class ColumnMap(BaseModel):
     ellipticity: Literal["chi", "epsilon"] = "chi"  # χ = (a²−b²)/(a²+b²), ε = (a−b)/(a+b)
     e2_sign: Literal[1, -1] = 1  # −1 for catalogues whose e2 has the opposite sign
     format: str | None = None  # astropy format name, if the suffix does not tell
+    #: values that mean "no value" in any mapped column (KiDS Z_B = -99, ...): read as missing
+    missing: tuple[float, ...] = ()
     # survey calibration: a column name, or one number for the whole catalogue
     m: str | float | None = None  # multiplicative bias, e_obs = (1 + m) e + c
     c1: str | float | None = None  # additive bias, subtracted per galaxy
@@ -114,20 +118,6 @@ def calibrate_shapes(
     return out, one_plus_m * (r11 + r22) / 2.0, info
 
 
-class DroppedRowsWarning(UserWarning):
-    """Rows of a real catalogue were dropped (NaN, |e| ≥ 1, outside the field)."""
-
-
-def epsilon_to_chi(eps: np.ndarray) -> np.ndarray:
-    """χ = 2ε / (1 + |ε|²) for complex ε-type (a−b)/(a+b) ellipticities."""
-    return 2.0 * eps / (1.0 + np.abs(eps) ** 2)
-
-
-def chi_to_epsilon(chi: np.ndarray) -> np.ndarray:
-    """The inverse: ε = χ / (1 + √(1 − |χ|²))."""
-    return chi / (1.0 + np.sqrt(1.0 - np.abs(chi) ** 2))
-
-
 def sky_to_tangent(ra, dec, centre: SkyCoord) -> tuple[np.ndarray, np.ndarray]:
     """Tangent-plane x (west), y (north) [arcsec] of (ra, dec) [deg] about ``centre``."""
     c = SkyCoord(np.asarray(ra, dtype=float) * u.deg, np.asarray(dec, dtype=float) * u.deg)
@@ -174,52 +164,92 @@ def read_sky_catalogue(
 
     def col(name):
         c = raw[needed[name]]
-        return np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
+        v = np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
+        if columns.missing:
+            v = np.where(np.isin(v, columns.missing), np.nan, v)
+        return v
+
+    for key in needed:
+        if key == "member":
+            continue
+        hits = np.isin(col(key), _SENTINELS)
+        if hits.any():
+            value = float(col(key)[hits][0])
+            raise BayeswlInputError(
+                f"{int(hits.sum())} rows hold {value:g}, a missing-value sentinel? Declare it "
+                f"(columns.missing: [{value:g}]) so those rows count as missing, or remove them",
+                source=src,
+                key=f"columns.{key}",
+                value=needed[key],
+            )
 
     def value(name):  # a calibration column, or one number, or absent
         v = getattr(columns, name)
         return col(name) if isinstance(v, str) else v
 
     weights = col("weight") if "weight" in needed else None
-    try:
-        e, response, calibration = calibrate_shapes(
-            col("e1") + 1j * col("e2"), weights=weights,
-            **{k: value(k) for k in CALIBRATION_KEYS},
-        )  # fmt: skip
-    except BayeswlInputError as exc:
-        raise BayeswlInputError(exc.message, source=src, key=exc.key, value=exc.value) from None
-    e = e.real + 1j * columns.e2_sign * e.imag
-    if columns.ellipticity == "epsilon":
-        e = epsilon_to_chi(e)
-    x, y = sky_to_tangent(col("ra"), col("dec"), centre)
-    out = Table({"x": x, "y": y, "e1": e.real, "e2": e.imag})
-    if "sigma_e" in needed:
-        out["sigma_e"] = col("sigma_e") / response
-    if "weight" in needed:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out["sigma_total"] = 1.0 / np.sqrt(col("weight")) / response
-    if "z" in needed:
-        out["z"] = col("z")
-    if "member" in needed:
-        out["member"] = np.asarray(raw[needed["member"]], dtype=bool)
-    numeric = [c for c in out.colnames if c != "member"]
-    finite = np.all([np.isfinite(np.asarray(out[c], float)) for c in numeric], axis=0)
-    if "sigma_total" in out.colnames:
-        finite &= np.asarray(out["sigma_total"], float) > 0  # a zero weight is unusable
-    e_ok = np.hypot(out["e1"], out["e2"]) < 1.0
-    inside = np.ones(len(out), bool)
-    if field_size is not None:
-        inside = (np.abs(out["x"]) <= field_size / 2) & (np.abs(out["y"]) <= field_size / 2)
-    keep = finite & e_ok & inside
-    n_nan, n_e, n_out = (
-        int((~finite).sum()),
-        int((finite & ~e_ok).sum()),
-        int((finite & e_ok & ~inside).sum()),
-    )
-    if n_nan or n_e or n_out:
+    raw_e = col("e1") + 1j * col("e2")
+    with np.errstate(invalid="ignore"):  # NaN rows are counted below, not warned about
+        try:
+            e, response, calibration = calibrate_shapes(
+                raw_e, weights=weights, **{k: value(k) for k in CALIBRATION_KEYS}
+            )
+        except BayeswlInputError as exc:
+            raise BayeswlInputError(exc.message, source=src, key=exc.key,
+                                    value=exc.value) from None  # fmt: skip
+        # |e| < 1 in the catalogue's own convention: an ε of 1.3 would become a χ of 0.97
+        e_ok = np.abs(e) < 1.0
+        e = e.real + 1j * columns.e2_sign * e.imag
+        if columns.ellipticity == "epsilon":
+            e = epsilon_to_chi(e)
+        x, y = sky_to_tangent(col("ra"), col("dec"), centre)
+        out = Table({"x": x, "y": y, "e1": e.real, "e2": e.imag})
+        if "sigma_e" in needed:
+            out["sigma_e"] = col("sigma_e") / response
+        if "weight" in needed:
+            w = col("weight")
+            out["sigma_total"] = np.where(w > 0, 1.0 / np.sqrt(np.where(w > 0, w, 1.0)), np.nan)
+            out["sigma_total"] /= response
+        bad_z = np.zeros(len(out), bool)
+        if "z" in needed:
+            z = col("z")
+            bad_z = ~(np.isfinite(z) & (z >= 0))
+            out["z"] = np.where(bad_z, np.nan, z)  # left out only by a fit that uses z
+        if "member" in needed:
+            out["member"] = _member_flags(raw[needed["member"]], source=src, key=needed["member"])
+        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(raw_e.real) & np.isfinite(raw_e.imag)
+        if "sigma_e" in needed:
+            finite &= np.isfinite(col("sigma_e"))
+        weight_ok = np.ones(len(out), bool)
+        if "weight" in needed:
+            w = col("weight")
+            finite &= np.isfinite(w)
+            weight_ok = ~(w <= 0)  # a zero weight is unusable
+        inside = np.ones(len(out), bool)
+        if field_size is not None:
+            inside = (np.abs(out["x"]) <= field_size / 2) & (np.abs(out["y"]) <= field_size / 2)
+    causes = {}
+    left = np.ones(len(out), bool)
+    for cause, ok in (("non_finite", finite), ("weight_le_0", weight_ok), ("e_ge_1", e_ok),
+                      ("outside", inside)):  # fmt: skip
+        causes[cause] = int((left & ~ok).sum())
+        left &= ok
+    keep = left
+    words = {
+        "non_finite": "a non-finite position, shape or error",
+        "weight_le_0": "weight <= 0",
+        "e_ge_1": f"|e| >= 1 (as {columns.ellipticity})",
+        "outside": "outside the field",
+    }
+    for cause, n in causes.items():
+        if n:
+            warnings.warn(f"{src}: dropped {n} of {len(out)} rows: {words[cause]}",
+                          DroppedRowsWarning, stacklevel=2)  # fmt: skip
+    n_bad_z = int((keep & bad_z).sum())
+    if n_bad_z:
         warnings.warn(
-            f"{src}: dropped {n_nan + n_e + n_out} of {len(out)} rows "
-            f"({n_nan} non-finite, {n_e} with |e| >= 1, {n_out} outside the field)",
+            f"{src}: {n_bad_z} rows without a usable z (non-finite or < 0): a fit with "
+            "z_source: per_galaxy leaves them out",
             DroppedRowsWarning,
             stacklevel=2,
         )
@@ -229,13 +259,41 @@ def read_sky_catalogue(
             "source": src,
             "centre_ra": float(centre.ra.deg),
             "centre_dec": float(centre.dec.deg),
-            "dropped": {"non_finite": n_nan, "e_ge_1": n_e, "outside": n_out},
+            "dropped": causes,
+            "bad_z": n_bad_z,
             "calibration": calibration,
         }
     )
     if len(out) == 0:
         raise BayeswlInputError("no usable galaxies left after cleaning", source=src)
     return out
+
+
+#: values surveys use for "no value" (refused unless declared in ``columns.missing``)
+_SENTINELS = (-99.0, -999.0, -9999.0)
+
+
+def _member_flags(column, *, source: str, key: str) -> np.ndarray:
+    """A member column as booleans: bool, 0/1 integers, or the strings true/false/yes/no/1/0."""
+    v = np.asarray(column)
+    if v.dtype.kind == "b":
+        return v.astype(bool)
+    if v.dtype.kind in "iu" and np.isin(v, (0, 1)).all():
+        return v.astype(bool)
+    if v.dtype.kind in "US":
+        words = np.char.lower(np.char.strip(v.astype(str)))
+        yes, no = (
+            np.isin(words, ("true", "yes", "1", "t", "y")),
+            np.isin(words, ("false", "no", "0", "f", "n")),
+        )
+        if (yes | no).all():
+            return yes
+    raise BayeswlInputError(
+        "a member column must be true/false (or 0/1, yes/no)",
+        source=source,
+        key=f"columns.member ({key})",
+        value=str(v[:1]),
+    )
 
 
 @dataclass(frozen=True)

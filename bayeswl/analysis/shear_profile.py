@@ -1,0 +1,122 @@
+"""Tangential and cross shear profiles about a centre, and the sanity checks a weak-lensing user
+runs first: is there a lensing signal at all, and is it tangential?
+
+Shapes are converted to ε (:func:`bayeswl.lensing.chi_to_epsilon`), whose mean over isotropic
+sources is the reduced shear g for |g| < 1, so a bin's mean ε_t estimates ⟨g_t⟩ with error
+σ(ε_t)/√n; the fitted model's prediction is the mean of its g_t over the same galaxies. Signs
+and angles follow CONVENTIONS (:func:`bayeswl.lensing.tangential_cross`): a lens makes g_t > 0,
+g_× = 0 on average.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from ..lensing import chi_to_epsilon, reduced_shear, tangential_cross, total_kappa_gamma
+
+#: a χ² to zero whose chance probability is below this (3σ) counts as a signal
+SIGNAL_P = 2.7e-3
+
+
+def shear_profile(
+    x: np.ndarray,
+    y: np.ndarray,
+    chi: np.ndarray,
+    centre: tuple[float, float],
+    *,
+    n_bins: int = 8,
+    r_min: float = 5.0,
+    r_max: float | None = None,
+    model_g: np.ndarray | None = None,
+) -> dict:
+    """Binned ⟨g_t⟩ and ⟨g_×⟩ of complex χ shapes at (x, y) [arcsec] about ``centre``, in
+    ``n_bins`` logarithmic radial bins from ``r_min`` to ``r_max`` (default: the farthest
+    galaxy), with errors, the χ² of each to zero and its chance probability; with ``model_g``
+    (complex reduced shear per galaxy) also the model's binned ⟨g_t⟩."""
+    x0, y0 = centre
+    r = np.hypot(x - x0, y - y0)
+    r_max = float(r.max()) if r_max is None else r_max
+    edges = np.geomspace(max(r_min, 1e-3), max(r_max, r_min * 1.01), n_bins + 1)
+    et, ex = tangential_cross(chi_to_epsilon(np.asarray(chi, dtype=complex)), x, y, x0, y0)
+    idx = np.digitize(r, edges) - 1
+    rows = []
+    for b in range(n_bins):
+        sel = idx == b
+        n = int(sel.sum())
+        if n < 2:
+            continue
+        row = {
+            "r_lo": float(edges[b]),
+            "r_hi": float(edges[b + 1]),
+            "r_mean": float(r[sel].mean()),
+            "n": n,
+            "g_t": float(et[sel].mean()),
+            "g_t_err": float(et[sel].std(ddof=1) / np.sqrt(n)),
+            "g_x": float(ex[sel].mean()),
+            "g_x_err": float(ex[sel].std(ddof=1) / np.sqrt(n)),
+        }
+        if model_g is not None:
+            mt, _ = tangential_cross(model_g[sel], x[sel], y[sel], x0, y0)
+            row["model_g_t"] = float(mt.mean())
+        rows.append(row)
+    out = {"centre": [float(x0), float(y0)], "bins": rows}
+    for comp in ("t", "x"):
+        chi2 = float(sum((b[f"g_{comp}"] / b[f"g_{comp}_err"]) ** 2 for b in rows))
+        out[f"chi2_{comp}"] = chi2
+        out[f"p_{comp}"] = float(stats.chi2.sf(chi2, len(rows))) if rows else 1.0
+    w = np.array([1.0 / b["g_t_err"] ** 2 for b in rows]) if rows else np.zeros(0)
+    gt = np.array([b["g_t"] for b in rows])
+    out["g_t_mean"] = float(np.sum(w * gt) / w.sum()) if rows else 0.0
+    out["g_t_mean_err"] = float(1.0 / np.sqrt(w.sum())) if rows else np.inf
+    out["dof"] = len(rows)
+    return out
+
+
+def fitted_profile(loglike, theta: np.ndarray, centre: tuple[float, float], **kw) -> dict:
+    """:func:`shear_profile` of the galaxies a fit used (its selection, its χ), with the
+    prediction of the model at ``theta`` (e.g. the ML point)."""
+    space = loglike.space
+    halos = space.halos(np.atleast_2d(theta))
+    with np.errstate(all="ignore"):
+        kappa, gamma = total_kappa_gamma(halos, loglike.x, loglike.y, loglike.beta, space.geometry)
+        g = reduced_shear(kappa, gamma)[0]
+    return shear_profile(loglike.x, loglike.y, loglike.e, centre, model_g=g, **kw)
+
+
+def main_centre(loglike, theta: np.ndarray) -> tuple[float, float]:
+    """Position [arcsec] of the model's first halo at ``theta`` (free or fixed)."""
+    vals = loglike.space.values(np.atleast_2d(theta))
+    name = loglike.space.config.halos[0].name
+    return float(np.ravel(vals[f"{name}.x"])[0]), float(np.ravel(vals[f"{name}.y"])[0])
+
+
+def sanity_warnings(profile: dict, ln_b_vs_no_lens: float | None = None) -> list[str]:
+    """What a weak-lensing user would check, as sentences (empty when all is well)."""
+    out = []
+    if ln_b_vs_no_lens is not None and ln_b_vs_no_lens < 0:
+        out.append(
+            f"the model is less probable than no lens at all (ln B = {ln_b_vs_no_lens:.1f}): "
+            "no lensing signal found; check the sign of e2, the shape convention (ellipticity: "
+            "epsilon or chi) and the column map"
+        )
+    t_signal = profile["p_t"] < SIGNAL_P
+    if profile["g_t_mean"] < -3.0 * profile["g_t_mean_err"]:
+        out.append(
+            f"the tangential shear about the fitted centre is negative (⟨g_t⟩ = "
+            f"{profile['g_t_mean']:.3f} ± {profile['g_t_mean_err']:.3f}): shapes aligned "
+            "radially; both shape components of the wrong sign, or shapes rotated by 90°?"
+        )
+    if profile["p_x"] < SIGNAL_P and profile["chi2_x"] > profile["chi2_t"]:
+        out.append(
+            f"the cross shear carries more signal than the tangential one (χ²_× = "
+            f"{profile['chi2_x']:.1f}, χ²_t = {profile['chi2_t']:.1f} for {profile['dof']} "
+            "bins): shapes rotated by 45°, or the sign of one component wrong?"
+        )
+    elif profile["p_x"] < SIGNAL_P:
+        out.append(
+            f"the cross shear about the fitted centre is not zero (χ²_× = "
+            f"{profile['chi2_x']:.1f} for {profile['dof']} bins, p = {profile['p_x']:.1g}"
+            + (")" if t_signal else "; and no tangential signal)")
+        )
+    return out
