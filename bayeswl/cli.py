@@ -120,7 +120,7 @@ def _cmd_fit(a) -> int:
                 f"--out would overwrite the {what}", key="--out", value=a.out, source="command line"
             )
     table = _read_catalogue(a)
-    model = load_model(a.model)
+    model = _with_data_z_lens(load_model(a.model), table, a.z_lens)
     res = fit_catalogue(
         table,
         model,
@@ -139,6 +139,25 @@ def _cmd_fit(a) -> int:
     for w in json.loads(res.attrs["warnings_json"]):
         print(f"bayeswl: warning: {w}", file=sys.stderr)
     return 0
+
+
+def _with_data_z_lens(model, table, z_lens: float | None):
+    """The model at the lens redshift given with the data: ``--z-lens``, else a survey
+    catalogue's column-map or cluster file; said in one line when it replaces the model's."""
+    why = "--z-lens" if z_lens is not None else table.meta.get("z_lens_source")
+    z = z_lens if z_lens is not None else (table.meta.get("z_lens") if why else None)
+    if z is None:
+        return model
+    if table.meta.get("z_lens_source"):  # declared with a survey catalogue: --z-lens overrides
+        table.meta["z_lens"] = float(z)
+    if not 0 < z < 10:
+        raise BayeswlInputError("must lie in (0, 10)", source="command line", key="--z-lens",
+                                value=z)  # fmt: skip
+    if abs(float(z) - model.z_lens) <= 1e-12:
+        return model
+    print(f"bayeswl: z_lens = {float(z):g} from {why} (the model file says {model.z_lens:g})",
+          file=sys.stderr)  # fmt: skip
+    return model.with_z_lens(float(z), why=why)
 
 
 def _cmd_summary(a) -> int:
@@ -302,6 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sampler seed (default: the model's)")  # fmt: skip
     s.add_argument("--nlive", type=_int_in(10, 100_000), default=None,
                    help="live points (default: the model's)")  # fmt: skip
+    s.add_argument("--z-lens", type=float, default=None, dest="z_lens",
+                   help="the cluster's redshift, replacing the model's (default: the column "
+                   "map's z_lens for a survey catalogue, else the model's)")  # fmt: skip
     s.add_argument("--resume", action="store_true", help="continue an interrupted fit")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_sky_options(s)

@@ -552,6 +552,12 @@ class ModelConfig(_Strict):
             checked = model_from_dict(self.to_dict(), source=self.source)
             object.__setattr__(self, "text", checked.text)
 
+    def with_z_lens(self, z_lens: float, *, why: str) -> ModelConfig:
+        """The same model for a lens at ``z_lens`` (validated again: sources must lie behind
+        it); ``why`` says where the redshift came from (in the source of any error)."""
+        data = {**self.to_dict(), "z_lens": float(z_lens)}
+        return model_from_dict(data, source=f"{self.source} [z_lens from {why}]")
+
     def to_dict(self) -> dict:
         """The model as the mapping its YAML file would hold."""
         halos = {}

@@ -86,7 +86,7 @@ def fit_catalogue(
     if truth and check_truth:
         space.check_truth(truth)
     cat_z = table.meta.get("z_lens")
-    if cat_z is not None and abs(float(cat_z) - model.z_lens) > 1e-9:
+    if cat_z is not None and abs(float(cat_z) - model.z_lens) > 1e-9:  # simulated for another
         raise BayeswlInputError(
             f"the catalogue was made for z_lens = {float(cat_z):g}",
             source=model.source,

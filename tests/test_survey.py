@@ -181,3 +181,36 @@ def test_sky_options_need_a_column_map(tmp_path, capsys):
     rc = main(["fit", str(EXAMPLE / "survey.fits"), "--model", str(REPO / "models/nfw_main.yaml"),
                "--out", str(tmp_path / "r.h5"), "--centre", "150,2"])  # fmt: skip
     assert rc == 2 and "--centre: only with --columns" in capsys.readouterr().err
+
+
+def test_lens_redshift_given_with_the_data_replaces_the_model_s(tmp_path, capsys):
+    """z_lens in the column map (or --z-lens) replaces the model's with one line saying so, and
+    the fit's stored model says which it used; a simulated catalogue made for another z_lens
+    is still refused."""
+    model = yaml.safe_load((REPO / "models/nfw_main.yaml").read_text())
+    model["sampler"] = {"nlive": 30, "walks": 10, "queue_size": 10}
+    mpath = tmp_path / "m.yaml"
+    mpath.write_text(yaml.safe_dump(model))
+    cols = yaml.safe_load((EXAMPLE / "columns.yaml").read_text())
+    cols["z_lens"] = 0.3
+    cpath = tmp_path / "columns.yaml"
+    cpath.write_text(yaml.safe_dump(cols))
+    out = tmp_path / "r.h5"
+    fit = ["fit", str(EXAMPLE / "survey.fits"), "--model", str(mpath), "--out", str(out), "--quiet"]
+    assert main([*fit, "--columns", str(cpath)]) == 0
+    err = capsys.readouterr().err
+    assert f"z_lens = 0.3 from {cpath} (the model file says 0.6)" in err
+    from bayeswl.results import load_result
+
+    assert yaml.safe_load(load_result(out).provenance["model_yaml"])["z_lens"] == 0.3
+    assert main([*fit, "--columns", str(cpath), "--z-lens", "0.45"]) == 0
+    assert "z_lens = 0.45 from --z-lens" in capsys.readouterr().err
+    assert yaml.safe_load(load_result(out).provenance["model_yaml"])["z_lens"] == 0.45
+    from bayeswl.catalogue import write_catalogue
+    from bayeswl.config import load_field
+    from bayeswl.simulate import simulate
+
+    write_catalogue(simulate(load_field(REPO / "runs/fields/baseline.yaml"), 0), tmp_path / "c.h5")
+    rc = main(["fit", str(tmp_path / "c.h5"), "--model", str(mpath), "--out", str(out),
+               "--z-lens", "0.3", "--quiet"])  # fmt: skip
+    assert rc == 2 and "the catalogue was made for z_lens = 0.6" in capsys.readouterr().err

@@ -304,9 +304,16 @@ class SkyFrame:
     columns: ColumnMap
     centre: SkyCoord
     field_size: float | None = None
+    #: the cluster's redshift, given with the data (column-map or cluster file)
+    z_lens: float | None = None
+    source: str = ""
 
     def read(self, path: str | Path) -> Table:
-        return read_sky_catalogue(path, self.columns, self.centre, field_size=self.field_size)
+        table = read_sky_catalogue(path, self.columns, self.centre, field_size=self.field_size)
+        if self.z_lens is not None:
+            table.meta["z_lens"] = self.z_lens
+            table.meta["z_lens_source"] = self.source
+        return table
 
 
 def parse_centre(value, *, source: str = "command line", key: str = "--centre") -> SkyCoord:
@@ -330,7 +337,7 @@ def parse_centre(value, *, source: str = "command line", key: str = "--centre") 
     )
 
 
-_FRAME_KEYS = ("columns", "centre", "field_size")
+_FRAME_KEYS = ("columns", "centre", "field_size", "z_lens")
 
 
 def load_sky_frame(
@@ -342,9 +349,10 @@ def load_sky_frame(
 ) -> SkyFrame:
     """The :class:`SkyFrame` of a column-map file or of one cluster of a cluster file.
 
-    A column-map file holds ``columns`` (the column map), and optionally ``centre`` and
-    ``field_size``. A cluster file (``clusters: [...]``) gives the cluster named ``cluster``, or
-    the one whose catalogue is ``catalogue``. ``centre`` (command line) overrides the file's.
+    A column-map file holds ``columns`` (the column map), and optionally ``centre``,
+    ``field_size`` and ``z_lens`` (the cluster's redshift: it replaces the model's). A cluster
+    file (``clusters: [...]``) gives the cluster named ``cluster``, or the one whose catalogue
+    is ``catalogue``. ``centre`` (command line) overrides the file's.
     """
     src = str(path)
     data = read_yaml(path)
@@ -367,7 +375,8 @@ def load_sky_frame(
                 value=cluster,
             )
         c = chosen[0]
-        return SkyFrame(c.columns, parse_centre(centre) if centre else c.centre, c.field_size)
+        where = parse_centre(centre) if centre else c.centre
+        return SkyFrame(c.columns, where, c.field_size, c.z_lens, f"{src} [cluster {c.name}]")
     for k in data:
         if k not in _FRAME_KEYS:
             raise BayeswlInputError(
@@ -390,7 +399,12 @@ def load_sky_frame(
     size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
     if size is not None and size <= 0:
         raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
-    return SkyFrame(columns, where, size)
+    z_lens = data.get("z_lens")
+    if z_lens is not None:
+        z_lens = to_value(z_lens, "", key="z_lens", source=src)
+        if not 0 < z_lens < 10:
+            raise BayeswlInputError("must lie in (0, 10)", source=src, key="z_lens", value=z_lens)
+    return SkyFrame(columns, where, size, z_lens, src)
 
 
 def estimated_sky_positions(
