@@ -197,14 +197,22 @@ def _cmd_status(a) -> int:
 
 
 def _cmd_report(a) -> int:
-    if Path(a.dir).is_file():
+    from .fileio import check_output
+
+    one_fit = Path(a.dir).is_file()
+    # default: RESULT_report/ beside a result file, DIR/report/ inside a run directory
+    out = Path(a.out) if a.out else (
+        Path(a.dir).with_name(Path(a.dir).stem + "_report") if one_fit else Path(a.dir) / "report"
+    )  # fmt: skip
+    check_output(out, folder=True)
+    if one_fit:
         from .report.fit_report import build_fit_report
 
-        paths = build_fit_report(Path(a.dir), Path(a.out))
+        paths = build_fit_report(Path(a.dir), out)
     else:
         from .report.render import build_report
 
-        paths = build_report(Path(a.dir), Path(a.out))
+        paths = build_report(Path(a.dir), out)
     print(f"report: {paths['md']} ({paths['html']}, {paths['json']})")
     return 0
 
@@ -397,7 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
         "report", help="figures and numbers of a batch run directory, or of one result file"
     )
     s.add_argument("dir", help="a run directory (a study) or a result file (one fit)")
-    s.add_argument("--out", required=True, help="folder for report.md/.html/.json and the figures")
+    s.add_argument(
+        "--out",
+        default=None,
+        help="folder for report.md/.html/.json and the figures (default: RESULT_report/ beside "
+        "a result file, DIR/report/ in a run)",
+    )
     s.set_defaults(func=_cmd_report)
 
     s = sub.add_parser("bulleticity", help="fit real clusters and stack gas - DM offsets")

@@ -11,12 +11,12 @@ import numpy as np
 from astropy.table import Table
 
 from . import __version__
-from .catalogue import file_sha256
+from .catalogue import file_sha256, plain
 from .config import ModelConfig, SamplerSpec, pydantic_validate, queue_for_live_set
 from .errors import BayeswlInputError
 from .estimators import estimates
 from .fileio import sha256_of, write_text_atomic
-from .likelihood import PriorTransform, build_likelihood
+from .likelihood import PriorTransform, build_likelihood, shape_error_column
 from .model import ModelSpace
 from .polish import polish_maximum
 from .results import FitResult, write_result
@@ -134,6 +134,7 @@ def fit_catalogue(
         "catalogue_seed": int(table.meta.get("seed", -1)),
         "realisation": int(table.meta.get("realisation", -1)),
         "truth_json": json.dumps(truth),
+        "data_json": json.dumps(plain(data_provenance(table))),
         "sampler_json": json.dumps(settings.model_dump()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
@@ -151,6 +152,7 @@ def fit_catalogue(
         "model_name": model.name,
         "n_galaxies": int(loglike.e.size),
         "likelihood_form": loglike.form,
+        "shape_errors": shape_error_column(model.likelihood, table) or "model",
         "catalogue_data_sha256": catalogue_data_sha256(table),
         "logl_max_sampled": polished.logl_start,
         "logl_max_polished": polished.logl,
@@ -196,6 +198,14 @@ def fit_catalogue(
         ckpt.unlink(missing_ok=True)
         _fingerprint_path(ckpt).unlink(missing_ok=True)
     return result
+
+
+def data_provenance(table: Table) -> dict:
+    """What the catalogue reader did to the data before the fit: rows dropped by cause, rows
+    without a usable z, survey calibration, the column map (shape convention, e2 sign, weight
+    column), where z_lens came from, galaxies a simulation dropped as unmeasurable."""
+    keys = ("dropped", "bad_z", "calibration", "column_map", "z_lens_source", "n_unmeasurable")
+    return {k: table.meta[k] for k in keys if k in table.meta}
 
 
 def fit_diagnostics(loglike, theta_ml: np.ndarray, ln_b: float) -> dict:

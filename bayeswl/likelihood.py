@@ -587,24 +587,32 @@ def shape_errors(spec, table, use: np.ndarray, *, source: str):
     """
     noise_sigma: np.ndarray | float = spec.sigma_shape
     sigma: np.ndarray | float = spec.sigma if spec.form == "option7" else spec.sigma_int
-    for col in ("sigma_total", "sigma_e") if spec.use_shape_errors else ():
-        if col in table.colnames:
-            s = np.asarray(table[col], dtype=float)[use]
-            bad = ~(np.isfinite(s) & ((s > 0) if col == "sigma_total" else (s >= 0)))
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise BayeswlInputError(
-                    f"{int(bad.sum())} per-galaxy shape errors not finite and "
-                    f"{'> 0' if col == 'sigma_total' else '>= 0'} (first: row {i})",
-                    source=source,
-                    key=col,
-                    value=float(s[i]),
-                )
-            if col == "sigma_total":
-                sigma, noise_sigma = s, 0.0
-            elif spec.form == "option7":
-                sigma = np.hypot(spec.sigma_int, s)
-            else:
-                noise_sigma = s
-            break
+    col = shape_error_column(spec, table)
+    if col is not None:
+        s = np.asarray(table[col], dtype=float)[use]
+        bad = ~(np.isfinite(s) & ((s > 0) if col == "sigma_total" else (s >= 0)))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise BayeswlInputError(
+                f"{int(bad.sum())} per-galaxy shape errors not finite and "
+                f"{'> 0' if col == 'sigma_total' else '>= 0'} (first: row {i})",
+                source=source,
+                key=col,
+                value=float(s[i]),
+            )
+        if col == "sigma_total":
+            sigma, noise_sigma = s, 0.0
+        elif spec.form == "option7":
+            sigma = np.hypot(spec.sigma_int, s)
+        else:
+            noise_sigma = s
     return sigma, noise_sigma
+
+
+def shape_error_column(spec, table) -> str | None:
+    """The catalogue column that gives per-galaxy shape errors to a fit (``sigma_total``, which
+    replaces σ_int, before ``sigma_e``), or None where the model's σ_int and sigma_shape are
+    all there is (no such column, or ``use_shape_errors: false``)."""
+    if not spec.use_shape_errors:
+        return None
+    return next((c for c in ("sigma_total", "sigma_e") if c in table.colnames), None)

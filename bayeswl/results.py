@@ -52,6 +52,12 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("method", "attr", "static or dynamic"),
     ("model_name", "attr", "name of the fitted model"),
     ("likelihood_form", "attr", "exact (probability of the observed shapes) or option7"),
+    (
+        "shape_errors",
+        "attr",
+        "per-galaxy shape errors used: sigma_total (replaces σ_int), "
+        "sigma_e (measurement noise), or model (σ_int and sigma_shape only)",
+    ),
     ("catalogue_data_sha256", "attr", "sha256 of the catalogue's x, y, e1, e2 (float64)"),
     ("logl_max_sampled", "attr", "highest ln L among the samples (the ml estimate)"),
     ("logl_max_polished", "attr", "ln L at ml_polished (>= logl_max_sampled)"),
@@ -85,7 +91,8 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
         "group",
         "attributes: bayeswl_version, dynesty_version, sampler_engine, numpy_version, "
         "model_yaml, catalogue_path, catalogue_sha256, sampler_seed, catalogue_seed, realisation, "
-        "truth_json (every halo of the simulated field), sampler_json, created",
+        "truth_json (every halo of the simulated field), data_json (rows dropped by cause, "
+        "calibration, column map, z_lens source), sampler_json, created",
     ),
 )
 

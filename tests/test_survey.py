@@ -174,7 +174,23 @@ def test_fit_summary_and_plot_field_of_a_survey_catalogue(tmp_path, capsys):
     assert row["ra_deg"] == pytest.approx(ra[0], abs=1e-12)
     assert "form exact" in rep["settings"]["nfw_main: likelihood"]
     assert (rep_dir / "corner.pdf").read_bytes()[:5] == b"%PDF-"
-    assert "Positions on the sky" in (rep_dir / "report.md").read_text()
+    md = (rep_dir / "report.md").read_text()
+    assert "Positions on the sky" in md
+    # the report states what changed a number, and its captions say what is drawn
+    st = rep["settings"]
+    assert st["lens redshift z_lens"] == "0.6 (from the model file)"
+    assert st["shapes"].startswith("chi in the catalogue (fitted as χ), e2 sign +1")
+    assert (
+        st["shape errors"] == "per-galaxy σ_total from the weights (WEIGHT): replaces σ_int = 0.3"
+    )
+    assert "m_mean -0.015" in st["survey calibration"]
+    assert row["sigma_west_arcsec"] == pytest.approx(
+        res.estimates["std"][res.param_names.index("main.x")]
+    )
+    assert "truth in red" not in md and (rep_dir / "shear_profile.png").exists()
+    assert rep["vs_no_lens"]["ln_b"] > 10 and "Detection: against the no-lens model" in md
+    assert main(["report", str(out)]) == 0  # default folder beside the result
+    assert (tmp_path / "r_report" / "report.md").exists()
 
 
 def test_sky_options_need_a_column_map(tmp_path, capsys):

@@ -261,6 +261,7 @@ def read_sky_catalogue(
             "centre_dec": float(centre.dec.deg),
             "dropped": causes,
             "bad_z": n_bad_z,
+            "column_map": columns.model_dump(exclude_none=True),
             "calibration": calibration,
         }
     )

@@ -388,11 +388,37 @@ def corner_figure(res, out: Path, *, var_names: list[str] | None = None, bins: i
             elif k > 0:
                 ax.set_yticklabels([])
     fig.subplots_adjust(top=0.95, hspace=0.08, wspace=0.08)
+    has_truth = any(np.isfinite(t) for t in truth)
     fig.suptitle(
-        f"{res.attrs.get('model_name', '')}: 68% and 95% credible regions; truth in red; "
-        "dashed: 16/50/84% quantiles",
+        f"{res.attrs.get('model_name', '')}: 68% and 95% credible regions; "
+        + ("truth in red; " if has_truth else "")
+        + "dashed: 16/50/84% quantiles",
         fontsize=9,
     )
+    return _save(fig, out)
+
+
+def shear_profile_figure(profile: dict, out: Path, *, title: str = "") -> Path:
+    """⟨g_t⟩ and ⟨g_×⟩ in radial bins about the profile's centre, with their errors, and the
+    fitted model's ⟨g_t⟩ over the same galaxies (:mod:`bayeswl.analysis.shear_profile`)."""
+    bins = profile["bins"]
+    r = np.array([b["r_mean"] for b in bins])
+    fig, ax = plt.subplots(figsize=(5.2, 3.6), constrained_layout=True)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.errorbar(r, [b["g_t"] for b in bins], [b["g_t_err"] for b in bins], fmt="o", color="C0",
+                ms=4, capsize=2, label=r"$\langle g_t \rangle$ (tangential)")  # fmt: skip
+    gx, gx_err = [b["g_x"] for b in bins], [b["g_x_err"] for b in bins]
+    ax.errorbar(r * 1.03, gx, gx_err, fmt="s", color="C1", ms=3, capsize=2,
+                label=r"$\langle g_\times \rangle$ (cross)")  # fmt: skip
+    if bins and "model_g_t" in bins[0]:
+        ax.plot(r, [b["model_g_t"] for b in bins], "-", color="k", lw=1.2,
+                label="model at the ML point")  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_xlabel("distance from the centre [arcsec]")
+    ax.set_ylabel("reduced shear")
+    x0, y0 = profile["centre"]
+    ax.set_title(title or f"shear profile about ({x0:+.1f}, {y0:+.1f})″", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return _save(fig, out)
 
 

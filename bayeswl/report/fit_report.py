@@ -19,6 +19,7 @@ from ..results import FitResult, load_result
 from . import figures
 from .render import (
     CORNER_CAPTION,
+    CORNER_CAPTION_NO_TRUTH,
     arviz_summaries,
     arviz_table_blocks,
     html_page,
@@ -32,17 +33,25 @@ def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
     res = load_result(result_path)
     out.mkdir(parents=True, exist_ok=True)
     figures.corner_figure(res, out / "corner.png")
+    figs = {"corner": "corner.png"}
+    profile = json.loads(res.attrs.get("shear_profile_json") or "null")
+    if profile and profile["bins"]:
+        figures.shear_profile_figure(profile, out / "shear_profile.png")
+        figs["shear_profile"] = "shear_profile.png"
     summaries = arviz_summaries(res)
     report = {
         "result": str(result_path),
         "model": res.attrs.get("model_name"),
         "logz": res.logz,
         "logzerr": res.logzerr,
-        "settings": dict(settings_rows([res])),
+        "vs_no_lens": _detection(res),
+        "warnings": json.loads(res.attrs.get("warnings_json") or "[]"),
+        "settings": dict(settings_rows([res], _data_rows(res))),
         "parameters": _parameter_table(res),
         "sky": _sky_rows(res),
+        "shear_profile": profile,
         "arviz_summary": {f"{int(p * 100)}": json.loads(s.to_json()) for p, s in summaries},
-        "figures": {"corner": "corner.png"},
+        "figures": figs,
     }
     report = plain(report, nonfinite_to_none=True)
     (out / "report.json").write_text(json.dumps(report, indent=1))
@@ -50,6 +59,53 @@ def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
     (out / "report.md").write_text(markdown_page(blocks))
     (out / "report.html").write_text(html_page(blocks))
     return {"md": out / "report.md", "html": out / "report.html", "json": out / "report.json"}
+
+
+def _detection(res: FitResult) -> dict | None:
+    if "ln_b_vs_no_lens" not in res.attrs:
+        return None
+    from ..analysis.evidence import wording
+
+    ln_b = float(res.attrs["ln_b_vs_no_lens"])
+    return {"ln_b": ln_b, "logz_no_lens": float(res.attrs["logz_no_lens"]), **wording(ln_b)}
+
+
+def _data_rows(res: FitResult) -> list[tuple[str, str]]:
+    """Settings that changed a number, from the data side: the lens redshift and where it came
+    from, the shape convention and e2 sign, the shape errors used, calibration, dropped rows."""
+    import yaml
+
+    data = json.loads(res.provenance.get("data_json") or "{}")
+    model = yaml.safe_load(res.provenance.get("model_yaml") or "{}") or {}
+    rows = [("lens redshift z_lens", f"{model.get('z_lens')} (from "
+             f"{data.get('z_lens_source') or 'the model file'})")]  # fmt: skip
+    cmap = data.get("column_map")
+    if cmap:
+        rows.append(("shapes", f"{cmap.get('ellipticity', 'chi')} in the catalogue (fitted as "
+                     f"χ), e2 sign {cmap.get('e2_sign', 1):+d}, columns e1 = {cmap.get('e1')}, "
+                     f"e2 = {cmap.get('e2')}"))  # fmt: skip
+    used = res.attrs.get("shape_errors")
+    if used:
+        like = model.get("likelihood") or {}
+        rows.append(("shape errors", {
+            "sigma_total": "per-galaxy σ_total from the weights"
+            + (f" ({cmap['weight']})" if cmap and cmap.get("weight") else "")
+            + f": replaces σ_int = {like.get('sigma_int')}",
+            "sigma_e": f"per-galaxy σ_e (measurement noise) with σ_int = {like.get('sigma_int')}",
+            "model": f"σ_int = {like.get('sigma_int')}, sigma_shape = {like.get('sigma_shape')}",
+        }.get(used, used)))  # fmt: skip
+    if data.get("calibration"):
+        rows.append(("survey calibration", ", ".join(f"{k} {v:.4g}" for k, v in
+                                                     data["calibration"].items())))  # fmt: skip
+    dropped = data.get("dropped") or {}
+    if dropped or data.get("bad_z") or data.get("n_unmeasurable"):
+        parts = [f"{n} {k.replace('_', ' ')}" for k, n in dropped.items() if n]
+        if data.get("bad_z"):
+            parts.append(f"{data['bad_z']} without a usable z")
+        if data.get("n_unmeasurable"):
+            parts.append(f"{data['n_unmeasurable']} unmeasurable (|e| >= 1, simulated)")
+        rows.append(("rows left out", ", ".join(parts) or "none"))
+    return rows
 
 
 def _parameter_table(res: FitResult) -> list[dict]:
@@ -77,12 +133,16 @@ def _parameter_table(res: FitResult) -> list[dict]:
 def _sky_rows(res: FitResult) -> list[dict]:
     if res.sky is None:
         return []
+    std = dict(zip(res.param_names, res.estimates["std"], strict=True))
     return [
         {
             "halo": h,
             "estimator": k,
             "ra_deg": float(res.sky["ra"][i][j]),
             "dec_deg": float(res.sky["dec"][i][j]),
+            # the posterior σ of x (west) and y (north) [arcsec]: the error of RA cos Dec, Dec
+            "sigma_west_arcsec": float(std[f"{h}.x"]),
+            "sigma_north_arcsec": float(std[f"{h}.y"]),
         }  # fmt: skip
         for i, h in enumerate(res.sky["halos"])
         for j, k in enumerate(res.sky["estimators"])
@@ -101,6 +161,19 @@ def _g(v) -> str:
     return "–" if v is None else f"{v:.4g}"
 
 
+def _detection_blocks(report: dict) -> list[tuple]:
+    d = report.get("vs_no_lens")
+    out = []
+    if d:
+        who = "the model" if d["favours"] == "A" else "no lens at all"
+        out.append(("p", f"Detection: against the no-lens model (ln Z = {d['logz_no_lens']:.2f}) "
+                         f"ln B = {d['ln_b']:+.2f}, {d['kass_raftery']} evidence for {who} "
+                         "(Kass & Raftery)."))  # fmt: skip
+    for w in report.get("warnings") or []:
+        out.append(("p", f"**Warning:** {w}."))
+    return out
+
+
 def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
     b: list[tuple] = [
         ("h1", f"bayeswl fit report: {Path(report['result']).name}"),
@@ -111,6 +184,7 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
             f"{float(res.attrs['information']):.2f} nats, {int(res.attrs['ncall'])} likelihood "
             f"calls).",
         ),
+        *_detection_blocks(report),
         ("h2", "Settings"),
         (
             "table",
@@ -152,15 +226,32 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
                     f"halo positions (ICRS, degrees), tangent point ({c['centre_ra']:.6f}, "
                     f"{c['centre_dec']:+.6f}); survey calibration applied: "
                     f"{c.get('calibration_json') or '{}'}",
-                    ["halo", "estimator", "RA [deg]", "Dec [deg]"],
+                    ["halo", "estimator", "RA [deg]", "Dec [deg]", "σ west, north [″]"],
                     [
-                        [r["halo"], r["estimator"], f"{r['ra_deg']:.6f}", f"{r['dec_deg']:+.6f}"]
+                        [
+                            r["halo"],
+                            r["estimator"],
+                            f"{r['ra_deg']:.6f}",
+                            f"{r['dec_deg']:+.6f}",
+                            f"{r['sigma_west_arcsec']:.2f}, {r['sigma_north_arcsec']:.2f}",
+                        ]
                         for r in report["sky"]
                     ],  # fmt: skip
                 ),
             )
         )
+    if "shear_profile" in report["figures"]:
+        p = report["shear_profile"]
+        b.append(("h2", "Shear profile"))
+        caption = (
+            "Tangential and cross reduced shear of the fitted galaxies (ε) in radial bins about "
+            "the first halo at the ML point, 1σ errors, and the model's tangential shear there. "
+            f"χ² to zero: tangential {p['chi2_t']:.1f}, cross {p['chi2_x']:.1f} for {p['dof']} "
+            f"bins (p = {p['p_x']:.2g}: a lens makes no cross shear)."
+        )
+        b.append(("img", ("shear_profile.png", caption)))
     b.append(("h2", "Posterior"))
-    b.append(("img", ("corner.png", CORNER_CAPTION)))
+    has_truth = bool(np.isfinite(res.truth).any())
+    b.append(("img", ("corner.png", CORNER_CAPTION if has_truth else CORNER_CAPTION_NO_TRUTH)))
     b += arviz_table_blocks(summaries)
     return b

@@ -25,6 +25,11 @@ CORNER_CAPTION = (
     "Corner plot of the posterior (weighted samples): 68% and 95% highest-density regions, "
     "truth in red, masses in 10¹⁴ M☉."
 )
+#: the same, for a fit without a known truth (real data)
+CORNER_CAPTION_NO_TRUTH = (
+    "Corner plot of the posterior (weighted samples): 68% and 95% highest-density regions, "
+    "dashed lines at the 16/50/84% quantiles, masses in 10¹⁴ M☉."
+)
 
 
 def _fmt(v, nd=2, sign=True):
