@@ -212,10 +212,17 @@ def fit_diagnostics(loglike, theta_ml: np.ndarray, ln_b: float) -> dict:
     """The shear profile about the model's first halo at the ML point and the sanity warnings
     (:mod:`bayeswl.analysis.shear_profile`), stored with the result (``shear_profile_json``,
     ``warnings_json``) and printed by ``bayeswl fit`` and ``summary``."""
-    from .analysis.shear_profile import fitted_profile, main_centre, sanity_warnings
+    from .analysis.shear_profile import (
+        fitted_profile,
+        main_centre,
+        sanity_warnings,
+        shape_scatter,
+    )
 
     profile = fitted_profile(loglike, theta_ml, main_centre(loglike, theta_ml))
-    return {"profile": profile, "warnings": sanity_warnings(profile, ln_b)}
+    scatter = shape_scatter(loglike, theta_ml)
+    return {"profile": profile, "scatter": scatter,
+            "warnings": sanity_warnings(profile, ln_b, scatter)}  # fmt: skip
 
 
 def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str, str]:

@@ -122,3 +122,24 @@ def test_galaxies_without_a_usable_z_are_left_out_only_where_z_is_used(table):
         said = [str(w.message) for w in caught if issubclass(w.category, DroppedRowsWarning)]
         assert said == ([f"<catalogue>: 4 of {len(t)} galaxies without a usable z left out "
                          "(likelihood.z_source: per_galaxy)"] if n < len(t) else [])  # fmt: skip
+
+
+def test_shapes_of_the_wrong_convention_are_named(table):
+    """ε-type shapes read as χ scatter about half as much as σ_int says (ε ≈ χ/2), even after
+    de-lensing by what the fit finds: the fit names the likely cause."""
+    import json
+
+    from bayeswl.analysis.shear_profile import shape_scatter
+    from bayeswl.lensing import chi_to_epsilon
+
+    space = ModelSpace(model_from_dict(MODEL, source="m"))
+    truth = {"h.x": 3.0, "h.y": -2.0, "h.m200": 1e15}
+    theta = np.array([truth[n] for n in space.names])
+    right = shape_scatter(build_likelihood(space, table), theta)
+    assert 0.9 < right["observed"] / right["assumed"] < 1.2
+    t = table.copy()
+    eps = chi_to_epsilon(np.asarray(t["e1"]) + 1j * np.asarray(t["e2"]))
+    t["e1"], t["e2"] = eps.real, eps.imag
+    res = fit_catalogue(t, model_from_dict(MODEL, source="m"), progress=False)
+    said = json.loads(res.attrs["warnings_json"])
+    assert len(said) == 1 and "set ellipticity: epsilon" in said[0], said

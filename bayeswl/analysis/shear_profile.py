@@ -13,7 +13,13 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from ..lensing import chi_to_epsilon, reduced_shear, tangential_cross, total_kappa_gamma
+from ..lensing import (
+    chi_to_epsilon,
+    delens_shape,
+    reduced_shear,
+    tangential_cross,
+    total_kappa_gamma,
+)
 
 #: a χ² to zero whose chance probability is below this (3σ) counts as a signal
 SIGNAL_P = 2.7e-3
@@ -91,9 +97,51 @@ def main_centre(loglike, theta: np.ndarray) -> tuple[float, float]:
     return float(np.ravel(vals[f"{name}.x"])[0]), float(np.ravel(vals[f"{name}.y"])[0])
 
 
-def sanity_warnings(profile: dict, ln_b_vs_no_lens: float | None = None) -> list[str]:
+def shape_scatter(loglike, theta: np.ndarray | None = None) -> dict:
+    """The galaxies' shape scatter per component (robust: 1.4826 × median absolute deviation
+    of χ), de-lensed by the model at ``theta`` (the ML point) so that the lens's own signal does
+    not count, against what the likelihood assumes, √(σ² + σ_n²) (median over galaxies)."""
+    e = np.asarray(loglike.e, dtype=complex)
+    if theta is not None:
+        space = loglike.space
+        with np.errstate(all="ignore"):
+            kappa, gamma = total_kappa_gamma(
+                space.halos(np.atleast_2d(theta)), loglike.x, loglike.y, loglike.beta,
+                space.geometry,
+            )  # fmt: skip
+            src = delens_shape(e, gamma[0], 1.0 - kappa[0])
+        e = np.where(np.isfinite(src), src, e)
+    e = np.concatenate([e.real, e.imag])
+    rms = 1.4826 * float(np.median(np.abs(e - np.median(e))))
+    sig = np.broadcast_to(np.asarray(loglike.sigma, float), loglike.x.shape)
+    sn = np.broadcast_to(np.asarray(loglike.sigma_noise, float), loglike.x.shape)
+    return {"observed": rms, "assumed": float(np.median(np.hypot(sig, sn)))}
+
+
+#: observed / assumed scatter outside this range names a likely convention mix-up
+SCATTER_RANGE = (0.7, 1.4)
+
+
+def sanity_warnings(
+    profile: dict, ln_b_vs_no_lens: float | None = None, scatter: dict | None = None
+) -> list[str]:
     """What a weak-lensing user would check, as sentences (empty when all is well)."""
     out = []
+    if scatter is not None and scatter["assumed"] > 0:
+        ratio = scatter["observed"] / scatter["assumed"]
+        if ratio < SCATTER_RANGE[0]:
+            out.append(
+                f"the shapes scatter by {scatter['observed']:.3f} per component (as χ), much less "
+                f"than the {scatter['assumed']:.3f} the likelihood assumes: ε-type shapes "
+                "((a−b)/(a+b)) read as χ? then set ellipticity: epsilon in the column map "
+                "(read as χ they give too low a mass), or lower sigma_int"
+            )
+        elif ratio > SCATTER_RANGE[1]:
+            out.append(
+                f"the shapes scatter by {scatter['observed']:.3f} per component (as χ), much more "
+                f"than the {scatter['assumed']:.3f} the likelihood assumes: χ-type shapes read "
+                "as ε, or sigma_int (or the shape errors) too small?"
+            )
     if ln_b_vs_no_lens is not None and ln_b_vs_no_lens < 0:
         out.append(
             f"the model is less probable than no lens at all (ln B = {ln_b_vs_no_lens:.1f}): "
