@@ -111,7 +111,6 @@ def _cmd_plot_field(a) -> int:
 
 
 def _cmd_fit(a) -> int:
-    from .config import load_model
     from .fit import fit_catalogue
 
     for given, what in ((a.catalogue, "catalogue"), (a.model, "model file")):
@@ -120,7 +119,7 @@ def _cmd_fit(a) -> int:
                 f"--out would overwrite the {what}", key="--out", value=a.out, source="command line"
             )
     table = _read_catalogue(a)
-    model = _with_data_z_lens(load_model(a.model), table, a.z_lens)
+    model = _with_data_z_lens(_load_fit_model(a, table), table, a.z_lens)
     res = fit_catalogue(
         table,
         model,
@@ -139,6 +138,25 @@ def _cmd_fit(a) -> int:
     for w in json.loads(res.attrs["warnings_json"]):
         print(f"bayeswl: warning: {w}", file=sys.stderr)
     return 0
+
+
+def _load_fit_model(a, table):
+    """The model of ``fit``; for a survey catalogue its RA/Dec priors are taken about the
+    catalogue's centre (:func:`bayeswl.realdata.sky.resolve_sky_priors`)."""
+    from .config import load_model, model_from_dict, read_yaml
+
+    if a.columns is None:
+        return load_model(a.model)
+    from astropy.coordinates import SkyCoord
+
+    from .realdata.sky import resolve_sky_priors
+
+    raw = read_yaml(a.model)
+    centre = SkyCoord(float(table.meta["centre_ra"]), float(table.meta["centre_dec"]), unit="deg")
+    data = resolve_sky_priors(raw, centre, source=str(a.model))
+    if data == raw:
+        return load_model(a.model)
+    return model_from_dict(data, source=str(a.model))
 
 
 def _with_data_z_lens(model, table, z_lens: float | None):

@@ -220,6 +220,14 @@ def parse_prior(
     """
     if isinstance(text, int | float) and not isinstance(text, bool):
         return Fixed(float(text) * scale)
+    if isinstance(text, str) and re.search(r"\bra\s*=", text):
+        raise BayeswlInputError(
+            "a prior at RA/Dec is converted about a survey catalogue's centre: fit a catalogue "
+            "read with --columns",
+            source=source,
+            key=key,
+            value=text,
+        )
     if not isinstance(text, str) or not (m := _CALL.match(text)):
         raise BayeswlInputError(
             "expected a prior such as gaussian(mu, sigma), uniform(lo, hi), "

@@ -230,3 +230,30 @@ def test_lens_redshift_given_with_the_data_replaces_the_model_s(tmp_path, capsys
     rc = main(["fit", str(tmp_path / "c.h5"), "--model", str(mpath), "--out", str(out),
                "--z-lens", "0.3", "--quiet"])  # fmt: skip
     assert rc == 2 and "the catalogue was made for z_lens = 0.6" in capsys.readouterr().err
+
+
+def test_position_prior_at_ra_dec_for_a_survey_fit(tmp_path, capsys):
+    """position: circle(ra=, dec=, r=) is taken about the survey catalogue's centre (x west, y
+    north); the stored model holds the tangent-plane circle; without --columns it is refused."""
+    from bayeswl.realdata.sky import sky_to_tangent
+
+    model = yaml.safe_load((REPO / "models/nfw_main.yaml").read_text())
+    del model["halos"]["main"]["x"], model["halos"]["main"]["y"]
+    model["halos"]["main"]["position"] = "circle(ra=150.1005, dec=2.2002, r=0.5 arcmin)"
+    model["sampler"] = {"nlive": 30, "walks": 10, "queue_size": 10}
+    mpath = tmp_path / "m.yaml"
+    mpath.write_text(yaml.safe_dump(model))
+    out = tmp_path / "r.h5"
+    fit = ["fit", str(EXAMPLE / "survey.fits"), "--model", str(mpath), "--out", str(out), "--quiet"]
+    assert main([*fit, "--columns", str(EXAMPLE / "columns.yaml")]) == 0
+    from bayeswl.results import load_result
+
+    stored = yaml.safe_load(load_result(out).provenance["model_yaml"])["halos"]["main"]["position"]
+    x, y = sky_to_tangent([150.1005], [2.2002], SkyCoord(150.1, 2.2, unit="deg"))
+    assert stored == f"circle({float(x[0])!r}, {float(y[0])!r}, 30.0)"
+    assert x[0] < 0 < y[0]  # east of the centre is negative x (x is west), north positive y
+    from bayeswl.config import load_model
+
+    says = "halos.main.position: a prior at RA/Dec is converted about a survey catalogue's centre"
+    with pytest.raises(BayeswlInputError, match=says):
+        load_model(mpath)  # a model without a survey catalogue to take it about

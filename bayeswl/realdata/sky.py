@@ -11,6 +11,8 @@ silently.
 
 from __future__ import annotations
 
+import copy
+import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -406,6 +408,33 @@ def load_sky_frame(
         if not 0 < z_lens < 10:
             raise BayeswlInputError("must lie in (0, 10)", source=src, key="z_lens", value=z_lens)
     return SkyFrame(columns, where, size, z_lens, src)
+
+
+_SKY_CIRCLE = re.compile(
+    r"^\s*circle\(\s*ra\s*=\s*([^,]+),\s*dec\s*=\s*([^,]+),\s*r\s*=\s*([^)]+)\)\s*$"
+)
+
+
+def resolve_sky_priors(model: dict, centre: SkyCoord, *, source: str) -> dict:
+    """A model mapping whose ``position: circle(ra=RA, dec=DEC, r=R)`` priors (RA, Dec in
+    degrees, R with its unit, arcsec if none) are rewritten as ``circle(x0, y0, R)`` in the
+    tangent plane about ``centre`` (x west, y north, arcsec), for fits of survey catalogues."""
+    out = copy.deepcopy(model)
+    for name, halo in (out.get("halos") or {}).items():
+        raw = halo.get("position") if isinstance(halo, dict) else None
+        m = _SKY_CIRCLE.match(raw) if isinstance(raw, str) else None
+        if not m:
+            continue
+        key = f"halos.{name}.position"
+        try:
+            ra, dec = float(m.group(1)), float(m.group(2))
+        except ValueError:
+            raise BayeswlInputError("ra and dec must be numbers [deg]", source=source, key=key,
+                                    value=raw) from None  # fmt: skip
+        r = to_value(m.group(3).strip(), "arcsec", key=key, source=source)
+        x, y = sky_to_tangent([ra], [dec], centre)
+        halo["position"] = f"circle({float(x[0])!r}, {float(y[0])!r}, {float(r)!r})"
+    return out
 
 
 def estimated_sky_positions(
