@@ -70,22 +70,36 @@ def _whiskers(ax, x, y, amp, ang, scale: float) -> None:
 
 
 def _finish_whisker_map(fig, ax, half: float, scale: float, what: str, title: str) -> None:
+    """Limits, labels, and the scale bar and legend outside the data (right of the map)."""
     ref = 0.1
-    ax.plot(
-        [-half * 0.95, -half * 0.95 + ref * scale], [-half * 1.08] * 2, "k-", lw=2, clip_on=False
-    )
-    ax.text(-half * 0.95 + ref * scale + 3, -half * 1.08, f"{what} = {ref}", va="center",
-            fontsize=8)  # fmt: skip
-    ax.set(
-        xlim=(-half * 1.05, half * 1.05),
-        ylim=(-half * 1.05, half * 1.05),
-        aspect="equal",
-        xlabel="x [arcsec] (west →)",
-        ylabel="y [arcsec] (north ↑)",
-        title=title,
-    )
+    x0 = half * 1.12
+    ax.plot([x0, x0 + ref * scale], [-half] * 2, "k-", lw=2, clip_on=False)
+    ax.text(x0, -half * 0.93, f"{what} = {ref}", va="bottom", fontsize=8, clip_on=False)
+    ax.set_xlim(-half * 1.05, half * 1.05)
+    ax.set_ylim(-half * 1.05, half * 1.05)
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=9)
+    if hasattr(ax, "coords"):  # WCSAxes: RA/Dec labels on the sky
+        ax.coords[0].set_axislabel("RA (ICRS)")
+        ax.coords[1].set_axislabel("Dec (ICRS)")
+    else:
+        ax.set_xlabel("x [arcsec] (west →)")
+        ax.set_ylabel("y [arcsec] (north ↑)")
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, borderaxespad=0.0)
+
+
+def _tangent_wcs(ra: float, dec: float):
+    """A TAN WCS whose pixel coordinates are bayeswl's (x west, y north) in arcsec: pixel
+    (0, 0) at the tangent point, RA growing to the left as on the sky."""
+    from astropy.wcs import WCS
+
+    w = WCS(naxis=2)
+    w.wcs.ctype = ["RA---TAN", "DEC--TAN"]
+    w.wcs.crval = [ra, dec]
+    w.wcs.crpix = [1.0, 1.0]  # FITS pixels are 1-based: matplotlib's pixel 0
+    w.wcs.cdelt = [-1.0 / 3600.0, 1.0 / 3600.0]
+    return w
 
 
 def _mark_fit(ax, result) -> None:
@@ -104,12 +118,21 @@ def _mark_fit(ax, result) -> None:
                     label=f"{h}: posterior mean, 68%")  # fmt: skip
 
 
+#: galaxies per cell the observed-shape map aims at (its cells grow for sparse catalogues)
+GALAXIES_PER_CELL = 25
+
+
 def observed_shear_map(
-    table, *, out: str | Path, n_grid: int = 12, result=None, title: str = ""
+    table, *, out: str | Path, n_grid: int | None = None, result=None, title: str = ""
 ) -> Path:
     """Whiskers of the mean observed shape ⟨χ⟩/2 (≈ g for χ-type shapes) in square cells, for a
-    catalogue without a known truth (a survey field); with ``result``, its fitted positions."""
+    catalogue without a known truth (a survey field); with ``result``, its fitted positions.
+
+    ``n_grid`` cells a side (default: about :data:`GALAXIES_PER_CELL` galaxies a cell, 4 to
+    16); axes in RA/Dec (a TAN WCS about the tangent point) for a survey catalogue."""
     x, y = np.asarray(table["x"], float), np.asarray(table["y"], float)
+    if n_grid is None:
+        n_grid = int(np.clip(np.sqrt(len(x) / GALAXIES_PER_CELL), 4, 16))
     e = np.asarray(table["e1"], float) + 1j * np.asarray(table["e2"], float)
     half = float(max(np.max(np.abs(x)), np.max(np.abs(y))))
     edges = np.linspace(-half, half, n_grid + 1)
@@ -124,12 +147,19 @@ def observed_shear_map(
     g = np.where(count > 0, mean_e / 2.0, 0.0)
     amp, ang = np.abs(g), 0.5 * np.angle(g)
     scale = 0.8 * (edges[1] - edges[0]) / max(np.percentile(amp, 95), 1e-12)
-    fig, ax = plt.subplots(figsize=(6.2, 6))
+    fig = plt.figure(figsize=(7.4, 6))
+    if "centre_ra" in table.meta and "centre_dec" in table.meta:
+        wcs = _tangent_wcs(float(table.meta["centre_ra"]), float(table.meta["centre_dec"]))
+        ax = fig.add_subplot(projection=wcs)
+    else:
+        ax = fig.add_subplot()
     _whiskers(ax, gx.ravel(), gy.ravel(), amp, ang, scale)
     _mark_fit(ax, result)
+    cell = edges[1] - edges[0]
     _finish_whisker_map(
         fig, ax, half, scale, "<χ>/2",
-        f"{title}: mean observed shape in {n_grid}×{n_grid} cells ({len(x)} galaxies)",
+        f"{title}: mean observed shape in {n_grid}×{n_grid} cells of {cell:.0f}″ "
+        f"({len(x)} galaxies, ~{len(x) / n_grid**2:.0f} a cell)",
     )  # fmt: skip
     return _save(fig, out)
 
@@ -323,10 +353,15 @@ def credible_levels(density: np.ndarray, probabilities=CORNER_LEVELS) -> list[fl
     return [float(flat[min(np.searchsorted(cum, p), flat.size - 1)]) for p in probabilities]
 
 
-def corner_figure(res, out: Path, *, var_names: list[str] | None = None, bins: int = 30) -> Path:
+def corner_figure(
+    res, out: Path, *, var_names: list[str] | None = None, bins: int | None = None
+) -> Path:
     """Corner plot of one fit from its weighted samples: marginal histograms on the diagonal,
-    68% and 95% highest-density contours below it, the truth (where known) as lines, masses
-    in 10¹⁴ M☉."""
+    68% and 95% highest-density contours below it (2-D histograms smoothed by a Gaussian of
+    one bin, as corner.py does), the truth (where known) as lines, masses in 10¹⁴ M☉.
+
+    ``bins`` per axis (default: √ESS / 2 of the weights, 12 to 40, so contours of a few hundred
+    effective samples stay whole instead of breaking into speckles)."""
     from scipy.ndimage import gaussian_filter
 
     from ..estimators import weighted_quantile
@@ -334,6 +369,9 @@ def corner_figure(res, out: Path, *, var_names: list[str] | None = None, bins: i
     names = var_names or list(res.param_names)
     idx = [res.param_names.index(n) for n in names]
     w = res.weights()
+    if bins is None:
+        ess = 1.0 / float(np.sum(w**2)) if np.sum(w) > 0 else 1.0
+        bins = int(np.clip(np.sqrt(ess) / 2.0, 12, 40))
     scales = [display_scale(n) for n in names]
     data = [res.samples["params"][:, j] / scales[k][0] for k, j in enumerate(idx)]
     truth = [res.truth[j] / scales[k][0] for k, j in enumerate(idx)]
@@ -361,7 +399,7 @@ def corner_figure(res, out: Path, *, var_names: list[str] | None = None, bins: i
             else:
                 h, xe, ye = np.histogram2d(data[k], data[i], bins=bins, weights=w,
                                            range=[ranges[k], ranges[i]])  # fmt: skip
-                h = gaussian_filter(h, 0.8)
+                h = gaussian_filter(h, 1.0)
                 levels = sorted(set(credible_levels(h)))
                 if len(levels) == 2 and levels[0] < levels[1] < h.max():
                     xc, yc = 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1])
