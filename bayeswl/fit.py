@@ -159,7 +159,8 @@ def fit_catalogue(
         "polish_nfev": polished.nfev,
         "polish_converged": polished.converged,
     }
-    diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"])
+    draws = posterior_draws(run.samples, run.weights(), settings.seed)
+    diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
     attrs["shear_profile_json"] = json.dumps(diag["profile"])
     attrs["warnings_json"] = json.dumps(diag["warnings"])
     sky = None
@@ -208,7 +209,16 @@ def data_provenance(table: Table) -> dict:
     return {k: table.meta[k] for k in keys if k in table.meta}
 
 
-def fit_diagnostics(loglike, theta_ml: np.ndarray, ln_b: float) -> dict:
+def posterior_draws(samples: np.ndarray, weights: np.ndarray, seed: int, n: int = 40):
+    """``n`` points drawn from the weighted posterior samples, with their own seeded generator
+    (the same fit gives the same draws)."""
+    rng = np.random.default_rng([int(seed), 7])
+    return samples[rng.choice(len(samples), size=n, p=weights / weights.sum())]
+
+
+def fit_diagnostics(
+    loglike, theta_ml: np.ndarray, ln_b: float, draws: np.ndarray | None = None
+) -> dict:
     """The shear profile about the model's first halo at the ML point and the sanity warnings
     (:mod:`bayeswl.analysis.shear_profile`), stored with the result (``shear_profile_json``,
     ``warnings_json``) and printed by ``bayeswl fit`` and ``summary``."""
@@ -219,7 +229,7 @@ def fit_diagnostics(loglike, theta_ml: np.ndarray, ln_b: float) -> dict:
         shape_scatter,
     )
 
-    profile = fitted_profile(loglike, theta_ml, main_centre(loglike, theta_ml))
+    profile = fitted_profile(loglike, theta_ml, main_centre(loglike, theta_ml), draws)
     scatter = shape_scatter(loglike, theta_ml)
     return {"profile": profile, "scatter": scatter,
             "warnings": sanity_warnings(profile, ln_b, scatter)}  # fmt: skip

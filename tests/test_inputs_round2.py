@@ -240,3 +240,28 @@ def test_command_line_numbers_are_checked_before_anything_runs(table, tmp_path, 
         line = _one_line(capsys, "simulate", field, "--out", tmp_path / "c.h5", opt, -1)
         assert f"{opt}: must be from 0 to" in line
     assert not (tmp_path / "f.h5").exists() and not (tmp_path / "c.h5").exists()
+
+
+def test_odd_yaml_keys_symlink_loops_huge_numbers_and_a_damaged_tasks_file(tmp_path, capsys):
+    from bayeswl.batch.store import RunStore
+
+    with pytest.raises(BayeswlInputError, match="line 2, column 3: a key must be a plain value"):
+        parse_yaml_text("name: x\n? [a, b]\n: 1\n", source="k.yaml")
+    with pytest.raises(BayeswlInputError, match="a key must be a plain value"):
+        parse_yaml_text("name: x\n? {a: 1}\n: 1\n", source="k.yaml")
+    (tmp_path / "a.yaml").symlink_to(tmp_path / "b.yaml")
+    (tmp_path / "b.yaml").symlink_to(tmp_path / "a.yaml")
+    with pytest.raises(BayeswlInputError, match="a.yaml: cannot read: Too many levels of symbolic"):
+        load_model(tmp_path / "a.yaml")
+    d = {**MODEL, "sampler": {"nlive": int("9" * 400)}}
+    with pytest.raises(BayeswlInputError, match="sampler.nlive: Input should be less than or"):
+        model_from_dict(d, source="m.yaml")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.yaml").write_text("x: 1\n")
+    (run / "tasks.json").write_text("garbage{")
+    line = _one_line(capsys, "status", run)
+    assert "tasks.json: damaged (not a JSON list of task keys)" in line
+    (run / "tasks.json").write_text('["../../escape/r0000"]')
+    with pytest.raises(BayeswlInputError, match="a name must be"):
+        RunStore(run).all_tasks()

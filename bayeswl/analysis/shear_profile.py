@@ -35,11 +35,13 @@ def shear_profile(
     r_min: float = 5.0,
     r_max: float | None = None,
     model_g: np.ndarray | None = None,
+    model_g_draws: np.ndarray | None = None,
 ) -> dict:
     """Binned ⟨g_t⟩ and ⟨g_×⟩ of complex χ shapes at (x, y) [arcsec] about ``centre``, in
     ``n_bins`` logarithmic radial bins from ``r_min`` to ``r_max`` (default: the farthest
     galaxy), with errors, the χ² of each to zero and its chance probability; with ``model_g``
-    (complex reduced shear per galaxy) also the model's binned ⟨g_t⟩."""
+    (complex reduced shear per galaxy) also the model's binned ⟨g_t⟩, and with
+    ``model_g_draws`` (S, N) (the model at S posterior draws) its central 68% band."""
     x0, y0 = centre
     r = np.hypot(x - x0, y - y0)
     r_max = float(r.max()) if r_max is None else r_max
@@ -65,6 +67,10 @@ def shear_profile(
         if model_g is not None:
             mt, _ = tangential_cross(model_g[sel], x[sel], y[sel], x0, y0)
             row["model_g_t"] = float(mt.mean())
+        if model_g_draws is not None:
+            dt, _ = tangential_cross(model_g_draws[:, sel], x[sel], y[sel], x0, y0)
+            lo, hi = np.percentile(dt.mean(axis=1), [16, 84])
+            row["model_g_t_68"] = [float(lo), float(hi)]
         rows.append(row)
     out = {"centre": [float(x0), float(y0)], "bins": rows}
     for comp in ("t", "x"):
@@ -79,15 +85,25 @@ def shear_profile(
     return out
 
 
-def fitted_profile(loglike, theta: np.ndarray, centre: tuple[float, float], **kw) -> dict:
+def fitted_profile(
+    loglike, theta: np.ndarray, centre: tuple[float, float], draws: np.ndarray | None = None,
+    **kw,
+) -> dict:  # fmt: skip
     """:func:`shear_profile` of the galaxies a fit used (its selection, its χ), with the
-    prediction of the model at ``theta`` (e.g. the ML point)."""
+    prediction of the model at ``theta`` (e.g. the ML point) and, given posterior ``draws``
+    (S, D), its 68% band."""
     space = loglike.space
-    halos = space.halos(np.atleast_2d(theta))
-    with np.errstate(all="ignore"):
-        kappa, gamma = total_kappa_gamma(halos, loglike.x, loglike.y, loglike.beta, space.geometry)
-        g = reduced_shear(kappa, gamma)[0]
-    return shear_profile(loglike.x, loglike.y, loglike.e, centre, model_g=g, **kw)
+
+    def model_g(points: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            kappa, gamma = total_kappa_gamma(space.halos(np.atleast_2d(points)), loglike.x,
+                                             loglike.y, loglike.beta, space.geometry)  # fmt: skip
+            return np.atleast_2d(reduced_shear(kappa, gamma))
+
+    g = model_g(theta)[0]
+    band = None if draws is None or len(draws) == 0 else model_g(draws)
+    return shear_profile(loglike.x, loglike.y, loglike.e, centre, model_g=g,
+                         model_g_draws=band, **kw)  # fmt: skip
 
 
 def main_centre(loglike, theta: np.ndarray) -> tuple[float, float]:

@@ -448,6 +448,9 @@ def shear_profile_figure(profile: dict, out: Path, *, title: str = "") -> Path:
     gx, gx_err = [b["g_x"] for b in bins], [b["g_x_err"] for b in bins]
     ax.errorbar(r * 1.03, gx, gx_err, fmt="s", color="C1", ms=3, capsize=2,
                 label=r"$\langle g_\times \rangle$ (cross)")  # fmt: skip
+    if bins and "model_g_t_68" in bins[0]:
+        lo, hi = zip(*(b["model_g_t_68"] for b in bins), strict=True)
+        ax.fill_between(r, lo, hi, color="0.8", lw=0, label="model, 68% of the posterior")
     if bins and "model_g_t" in bins[0]:
         ax.plot(r, [b["model_g_t"] for b in bins], "-", color="k", lw=1.2,
                 label="model at the ML point")  # fmt: skip

@@ -245,7 +245,8 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
         b.append(("h2", "Shear profile"))
         caption = (
             "Tangential and cross reduced shear of the fitted galaxies (ε) in radial bins about "
-            "the first halo at the ML point, 1σ errors, and the model's tangential shear there. "
+            "the first halo at the ML point, 1σ errors, the model's tangential shear at the ML "
+            "point and its 68% band over 40 posterior draws. "
             f"χ² to zero: tangential {p['chi2_t']:.1f}, cross {p['chi2_x']:.1f} for {p['dof']} "
             f"bins (p = {p['p_x']:.2g}: a lens makes no cross shear)."
         )
