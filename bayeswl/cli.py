@@ -55,7 +55,7 @@ def _read_catalogue(a):
                     key=f"--{opt}", value=getattr(a, opt),
                 )  # fmt: skip
         return read_catalogue(a.catalogue)
-    from .realdata.sky import load_sky_frame
+    from .realdata.clusters import load_sky_frame
 
     frame = load_sky_frame(a.columns, catalogue=a.catalogue, cluster=a.cluster, centre=a.centre)
     return read_catalogue(a.catalogue, sky=frame)

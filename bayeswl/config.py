@@ -6,6 +6,7 @@ message names the file, the key and the value. Defaults follow CONVENTIONS.
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import stat
@@ -151,6 +152,22 @@ def parse_yaml_text(text: str, *, source: str) -> dict:
             "expected a YAML mapping at the top level", source=source, value=type(data).__name__
         )
     return data
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """``base`` updated by ``over`` recursively; a ``None`` value in ``over`` deletes the key,
+    and a mapping with ``replace: true`` replaces the mapping it meets instead of merging."""
+    out = copy.deepcopy(base)
+    for k, v in (over or {}).items():
+        if v is None:
+            out.pop(k, None)
+        elif isinstance(v, dict) and isinstance(out.get(k), dict) and not v.get("replace"):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(
+                {a: b for a, b in v.items() if a != "replace"} if isinstance(v, dict) else v
+            )
+    return out
 
 
 def pydantic_validate(cls: type[BaseModel], data: Any, *, source: str, prefix: str):

@@ -167,7 +167,7 @@ def fit_catalogue(
     if "centre_ra" in table.meta and "centre_dec" in table.meta:
         from astropy.coordinates import SkyCoord
 
-        from .realdata.sky import estimated_sky_positions
+        from .skyproj import estimated_sky_positions
 
         centre = SkyCoord(
             float(table.meta["centre_ra"]), float(table.meta["centre_dec"]), unit="deg"
@@ -220,9 +220,9 @@ def fit_diagnostics(
     loglike, theta_ml: np.ndarray, ln_b: float, draws: np.ndarray | None = None
 ) -> dict:
     """The shear profile about the model's first halo at the ML point and the sanity warnings
-    (:mod:`bayeswl.analysis.shear_profile`), stored with the result (``shear_profile_json``,
+    (:mod:`bayeswl.shear_profile`), stored with the result (``shear_profile_json``,
     ``warnings_json``) and printed by ``bayeswl fit`` and ``summary``."""
-    from .analysis.shear_profile import (
+    from .shear_profile import (
         fitted_profile,
         main_centre,
         sanity_warnings,

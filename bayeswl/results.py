@@ -42,7 +42,7 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
         "shear_profile_json",
         "attr",
         "JSON: binned g_t, g_× about the first halo at ml_polished, "
-        "errors, the model's g_t, χ² to zero (bayeswl.analysis.shear_profile)",
+        "errors, the model's g_t, χ² to zero (bayeswl.shear_profile)",
     ),
     ("warnings_json", "attr", "JSON list: sanity warnings (no detection, radial or cross shear)"),
     ("information", "attr", "Kullback-Leibler information H [nats]"),

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bayeswl.analysis.shear_profile import sanity_warnings, shear_profile
 from bayeswl.config import field_from_dict, model_from_dict
 from bayeswl.fit import fit_catalogue
 from bayeswl.lensing import epsilon_to_chi
 from bayeswl.likelihood import build_likelihood
 from bayeswl.model import ModelSpace
+from bayeswl.shear_profile import sanity_warnings, shear_profile
 from bayeswl.simulate import simulate
 
 FIELD = {
@@ -129,8 +129,8 @@ def test_shapes_of_the_wrong_convention_are_named(table):
     de-lensing by what the fit finds: the fit names the likely cause."""
     import json
 
-    from bayeswl.analysis.shear_profile import shape_scatter
     from bayeswl.lensing import chi_to_epsilon
+    from bayeswl.shear_profile import shape_scatter
 
     space = ModelSpace(model_from_dict(MODEL, source="m"))
     truth = {"h.x": 3.0, "h.y": -2.0, "h.m200": 1e15}

@@ -11,10 +11,10 @@ from astropy.table import Table
 from bayeswl.catalogue import read_catalogue
 from bayeswl.cli import main
 from bayeswl.errors import BayeswlInputError
+from bayeswl.realdata.clusters import load_sky_frame
 from bayeswl.realdata.sky import (
     COLUMN_MAP_KEYS,
     calibrate_shapes,
-    load_sky_frame,
     parse_column_map,
     tangent_to_sky,
 )

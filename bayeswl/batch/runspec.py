@@ -26,6 +26,7 @@ import yaml
 
 from ..config import (
     SEED_MAX,
+    deep_merge,
     field_from_dict,
     fit_queue_to_live_set,
     model_from_dict,
@@ -53,22 +54,6 @@ _RUN_KEYS = {
     "sampler",
     "calibration",
 }
-
-
-def deep_merge(base: dict, over: dict) -> dict:
-    """``base`` updated by ``over`` recursively; a ``None`` value in ``over`` deletes the key,
-    and a mapping with ``replace: true`` replaces the mapping it meets instead of merging."""
-    out = copy.deepcopy(base)
-    for k, v in (over or {}).items():
-        if v is None:
-            out.pop(k, None)
-        elif isinstance(v, dict) and isinstance(out.get(k), dict) and not v.get("replace"):
-            out[k] = deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(
-                {a: b for a, b in v.items() if a != "replace"} if isinstance(v, dict) else v
-            )
-    return out
 
 
 @dataclass

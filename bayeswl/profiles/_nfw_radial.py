@@ -92,10 +92,41 @@ def f_h_compiled(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return f, h
 
 
+def nfw_F(x: np.ndarray) -> np.ndarray:
+    """F(X) of the module docstring (dimensionless), analytic through X = 1."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inner = np.arccosh(1.0 / np.minimum(x, 1.0)) / np.sqrt(1.0 - np.minimum(x, 1.0) ** 2)
+        outer = np.arccos(1.0 / np.maximum(x, 1.0)) / np.sqrt(np.maximum(x, 1.0) ** 2 - 1.0)
+        out = np.where(x < 1.0, inner, outer)
+    t = x - 1.0
+    return np.where(np.abs(t) < SERIES_BAND, horner(t, F_SERIES), out)
+
+
+def nfw_f(x: np.ndarray) -> np.ndarray:
+    """f(X) = Σ(X) / (2 κ_s Σ_crit): the dimensionless NFW surface density."""
+    x = np.asarray(x, dtype=float)
+    t = x - 1.0
+    near = np.abs(t) < SERIES_BAND
+    with np.errstate(invalid="ignore", divide="ignore"):
+        closed = (1.0 - nfw_F(x)) / (x * x - 1.0)
+    return np.where(near, horner(t, f_SERIES), closed)
+
+
+def nfw_h(x: np.ndarray) -> np.ndarray:
+    """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X².
+
+    For X < 1e-2 the two terms cancel (h ≈ X² ln(2/X)/2), so the series
+    :func:`~bayeswl.profiles._nfw_radial.h_small_series` is used (relative error < 1e-12).
+    """
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        series = h_small_series(x)
+    return np.where(x < SMALL_X, series, nfw_F(x) + np.log(x / 2.0))
+
+
 def build_tables() -> np.ndarray:
     """Cubic coefficients, shape (2, N_OCT, CELLS, 4): [f, hb] × octave × cell × power of t."""
-    from .nfw import nfw_f, nfw_h
-
     tnodes = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
     vand_inv = np.linalg.inv(np.vander(tnodes, 4, increasing=True))
     e = np.arange(E_MIN, E_MAX)[:, None, None]

@@ -18,7 +18,7 @@ import numpy as np
 from .._numba import njit
 from ..cosmology import LensGeometry, r200_from
 from . import _nfw_radial as radial
-from ._nfw_radial import F_SERIES, SERIES_BAND, SMALL_X, f_SERIES, h_small_series, horner
+from ._nfw_radial import nfw_F, nfw_f, nfw_h  # noqa: F401  (the radial functions, re-exported)
 from .base import (
     R_MIN_ARCSEC,
     HaloProfile,
@@ -30,39 +30,6 @@ from .base import (
 
 #: Use the numba kernel for f and h; tests switch it off to check the numpy path.
 USE_COMPILED = radial.HAVE_NUMBA
-
-
-def nfw_F(x: np.ndarray) -> np.ndarray:
-    """F(X) of the module docstring (dimensionless), analytic through X = 1."""
-    x = np.asarray(x, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inner = np.arccosh(1.0 / np.minimum(x, 1.0)) / np.sqrt(1.0 - np.minimum(x, 1.0) ** 2)
-        outer = np.arccos(1.0 / np.maximum(x, 1.0)) / np.sqrt(np.maximum(x, 1.0) ** 2 - 1.0)
-        out = np.where(x < 1.0, inner, outer)
-    t = x - 1.0
-    return np.where(np.abs(t) < SERIES_BAND, horner(t, F_SERIES), out)
-
-
-def nfw_f(x: np.ndarray) -> np.ndarray:
-    """f(X) = Σ(X) / (2 κ_s Σ_crit): the dimensionless NFW surface density."""
-    x = np.asarray(x, dtype=float)
-    t = x - 1.0
-    near = np.abs(t) < SERIES_BAND
-    with np.errstate(invalid="ignore", divide="ignore"):
-        closed = (1.0 - nfw_F(x)) / (x * x - 1.0)
-    return np.where(near, horner(t, f_SERIES), closed)
-
-
-def nfw_h(x: np.ndarray) -> np.ndarray:
-    """h(X) = F(X) + ln(X/2): the dimensionless projected mass, κ̄ = 4 κ_s h / X².
-
-    For X < 1e-2 the two terms cancel (h ≈ X² ln(2/X)/2), so the series
-    :func:`~bayeswl.profiles._nfw_radial.h_small_series` is used (relative error < 1e-12).
-    """
-    x = np.asarray(x, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        series = h_small_series(x)
-    return np.where(x < SMALL_X, series, nfw_F(x) + np.log(x / 2.0))
 
 
 def nfw_f_h(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,13 +18,14 @@ import yaml
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
 
-from ..batch.runspec import deep_merge
-from ..config import fit_queue_to_live_set, model_from_dict, read_yaml
+from ..config import deep_merge, fit_queue_to_live_set, model_from_dict, read_yaml
 from ..errors import BayeswlInputError
 from ..fileio import safe_name
 from ..shipped import shipped
+from ..units import to_value
 from .sky import (
     ColumnMap,
+    SkyFrame,
     parse_centre,
     parse_column_map,
     read_sky_catalogue,
@@ -213,3 +214,71 @@ def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
     if len(set(names)) != len(names):
         raise BayeswlInputError("cluster names must be unique", source=src, key="clusters")
     return out, path.read_text()
+
+
+_FRAME_KEYS = ("columns", "centre", "field_size", "z_lens")
+
+
+def load_sky_frame(
+    path: str | Path,
+    *,
+    catalogue: str | Path | None = None,
+    cluster: str | None = None,
+    centre: str | None = None,
+) -> SkyFrame:
+    """The :class:`SkyFrame` of a column-map file or of one cluster of a cluster file.
+
+    A column-map file holds ``columns`` (the column map), and optionally ``centre``,
+    ``field_size`` and ``z_lens`` (the cluster's redshift: it replaces the model's). A cluster
+    file (``clusters: [...]``) gives the cluster named ``cluster``, or the one whose catalogue
+    is ``catalogue``. ``centre`` (command line) overrides the file's.
+    """
+    src = str(path)
+    data = read_yaml(path)
+    if "clusters" in data:
+        clusters, _ = load_clusters(path)
+        if cluster is not None:
+            chosen = [c for c in clusters if c.name == cluster]
+        elif catalogue is not None:
+            want = Path(catalogue).resolve()
+            chosen = [c for c in clusters if Path(c.catalogue).resolve() == want]
+        else:
+            chosen = clusters if len(clusters) == 1 else []
+        if len(chosen) != 1:
+            raise BayeswlInputError(
+                f"name one cluster with --cluster (has {', '.join(c.name for c in clusters)})",
+                source=src,
+                key="clusters",
+                value=cluster,
+            )
+        c = chosen[0]
+        where = parse_centre(centre) if centre else c.centre
+        return SkyFrame(c.columns, where, c.field_size, c.z_lens, f"{src} [cluster {c.name}]")
+    for k in data:
+        if k not in _FRAME_KEYS:
+            raise BayeswlInputError(
+                f"unknown key (allowed: {', '.join(_FRAME_KEYS)}, or a cluster file's clusters)",
+                source=src,
+                key=k,
+            )
+    columns = parse_column_map(data.get("columns"), source=src)
+    if centre is not None:
+        where = parse_centre(centre)
+    elif "centre" in data:
+        where = parse_centre(data["centre"], source=src, key="centre")
+    else:
+        raise BayeswlInputError(
+            "a sky catalogue needs a centre: give centre: {ra, dec} here or --centre RA,DEC",
+            source=src,
+            key="centre",
+        )
+    size = data.get("field_size")
+    size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
+    if size is not None and size <= 0:
+        raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
+    z_lens = data.get("z_lens")
+    if z_lens is not None:
+        z_lens = to_value(z_lens, "", key="z_lens", source=src)
+        if not 0 < z_lens < 10:
+            raise BayeswlInputError("must lie in (0, 10)", source=src, key="z_lens", value=z_lens)
+    return SkyFrame(columns, where, size, z_lens, src)

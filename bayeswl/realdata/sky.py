@@ -25,9 +25,14 @@ from astropy.table import Table
 from pydantic import BaseModel, ConfigDict
 
 from ..catalogue import DroppedRowsWarning  # noqa: F401  (re-exported)
-from ..config import pydantic_validate, read_yaml
+from ..config import pydantic_validate
 from ..errors import BayeswlInputError
 from ..lensing import chi_to_epsilon, epsilon_to_chi  # noqa: F401  (re-exported)
+from ..skyproj import (  # noqa: F401  (re-exported)
+    estimated_sky_positions,
+    sky_to_tangent,
+    tangent_to_sky,
+)
 from ..units import is_plain_number, to_value
 
 
@@ -118,25 +123,6 @@ def calibrate_shapes(
             )
     out = (out.real / (one_plus_m * r11)) + 1j * (out.imag / (one_plus_m * r22))
     return out, one_plus_m * (r11 + r22) / 2.0, info
-
-
-def sky_to_tangent(ra, dec, centre: SkyCoord) -> tuple[np.ndarray, np.ndarray]:
-    """Tangent-plane x (west), y (north) [arcsec] of (ra, dec) [deg] about ``centre``."""
-    c = SkyCoord(np.asarray(ra, dtype=float) * u.deg, np.asarray(dec, dtype=float) * u.deg)
-    off = c.transform_to(centre.skyoffset_frame())
-    return -off.lon.to_value(u.arcsec), off.lat.to_value(u.arcsec)
-
-
-def tangent_to_sky(x, y, centre: SkyCoord) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of :func:`sky_to_tangent`: (ra, dec) [deg] of tangent-plane (x, y) [arcsec]."""
-    frame = centre.skyoffset_frame()
-    off = SkyCoord(
-        lon=-np.asarray(x, dtype=float) * u.arcsec,
-        lat=np.asarray(y, dtype=float) * u.arcsec,
-        frame=frame,
-    )
-    icrs = off.transform_to("icrs")
-    return icrs.ra.to_value(u.deg), icrs.dec.to_value(u.deg)
 
 
 def read_sky_catalogue(
@@ -340,76 +326,6 @@ def parse_centre(value, *, source: str = "command line", key: str = "--centre") 
     )
 
 
-_FRAME_KEYS = ("columns", "centre", "field_size", "z_lens")
-
-
-def load_sky_frame(
-    path: str | Path,
-    *,
-    catalogue: str | Path | None = None,
-    cluster: str | None = None,
-    centre: str | None = None,
-) -> SkyFrame:
-    """The :class:`SkyFrame` of a column-map file or of one cluster of a cluster file.
-
-    A column-map file holds ``columns`` (the column map), and optionally ``centre``,
-    ``field_size`` and ``z_lens`` (the cluster's redshift: it replaces the model's). A cluster
-    file (``clusters: [...]``) gives the cluster named ``cluster``, or the one whose catalogue
-    is ``catalogue``. ``centre`` (command line) overrides the file's.
-    """
-    src = str(path)
-    data = read_yaml(path)
-    if "clusters" in data:
-        from .clusters import load_clusters
-
-        clusters, _ = load_clusters(path)
-        if cluster is not None:
-            chosen = [c for c in clusters if c.name == cluster]
-        elif catalogue is not None:
-            want = Path(catalogue).resolve()
-            chosen = [c for c in clusters if Path(c.catalogue).resolve() == want]
-        else:
-            chosen = clusters if len(clusters) == 1 else []
-        if len(chosen) != 1:
-            raise BayeswlInputError(
-                f"name one cluster with --cluster (has {', '.join(c.name for c in clusters)})",
-                source=src,
-                key="clusters",
-                value=cluster,
-            )
-        c = chosen[0]
-        where = parse_centre(centre) if centre else c.centre
-        return SkyFrame(c.columns, where, c.field_size, c.z_lens, f"{src} [cluster {c.name}]")
-    for k in data:
-        if k not in _FRAME_KEYS:
-            raise BayeswlInputError(
-                f"unknown key (allowed: {', '.join(_FRAME_KEYS)}, or a cluster file's clusters)",
-                source=src,
-                key=k,
-            )
-    columns = parse_column_map(data.get("columns"), source=src)
-    if centre is not None:
-        where = parse_centre(centre)
-    elif "centre" in data:
-        where = parse_centre(data["centre"], source=src, key="centre")
-    else:
-        raise BayeswlInputError(
-            "a sky catalogue needs a centre: give centre: {ra, dec} here or --centre RA,DEC",
-            source=src,
-            key="centre",
-        )
-    size = data.get("field_size")
-    size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
-    if size is not None and size <= 0:
-        raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
-    z_lens = data.get("z_lens")
-    if z_lens is not None:
-        z_lens = to_value(z_lens, "", key="z_lens", source=src)
-        if not 0 < z_lens < 10:
-            raise BayeswlInputError("must lie in (0, 10)", source=src, key="z_lens", value=z_lens)
-    return SkyFrame(columns, where, size, z_lens, src)
-
-
 _SKY_CIRCLE = re.compile(
     r"^\s*circle\(\s*ra\s*=\s*([^,]+),\s*dec\s*=\s*([^,]+),\s*r\s*=\s*([^)]+)\)\s*$"
 )
@@ -435,23 +351,3 @@ def resolve_sky_priors(model: dict, centre: SkyCoord, *, source: str) -> dict:
         x, y = sky_to_tangent([ra], [dec], centre)
         halo["position"] = f"circle({float(x[0])!r}, {float(y[0])!r}, {float(r)!r})"
     return out
-
-
-def estimated_sky_positions(
-    param_names: list[str], estimates: dict[str, np.ndarray], centre: SkyCoord
-) -> dict:
-    """RA/Dec [deg] of every halo with a free position, for each point estimator:
-    ``{"halos": [H], "estimators": [E], "ra": (H, E), "dec": (H, E)}``."""
-    from ..estimators import ESTIMATORS
-    from ..results import position_halos
-
-    halos = position_halos(param_names)
-    ests = [k for k in ESTIMATORS if k in estimates]
-    ra = np.full((len(halos), len(ests)), np.nan)
-    dec = np.full_like(ra, np.nan)
-    for i, h in enumerate(halos):
-        jx, jy = param_names.index(f"{h}.x"), param_names.index(f"{h}.y")
-        xs = [float(estimates[k][jx]) for k in ests]
-        ys = [float(estimates[k][jy]) for k in ests]
-        ra[i], dec[i] = tangent_to_sky(xs, ys, centre)
-    return {"halos": halos, "estimators": ests, "ra": ra, "dec": dec}

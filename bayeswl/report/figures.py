@@ -438,7 +438,7 @@ def corner_figure(
 
 def shear_profile_figure(profile: dict, out: Path, *, title: str = "") -> Path:
     """⟨g_t⟩ and ⟨g_×⟩ in radial bins about the profile's centre, with their errors, and the
-    fitted model's ⟨g_t⟩ over the same galaxies (:mod:`bayeswl.analysis.shear_profile`)."""
+    fitted model's ⟨g_t⟩ over the same galaxies (:mod:`bayeswl.shear_profile`)."""
     bins = profile["bins"]
     r = np.array([b["r_mean"] for b in bins])
     fig, ax = plt.subplots(figsize=(5.2, 3.6), constrained_layout=True)

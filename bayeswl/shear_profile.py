@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from ..lensing import (
+from .lensing import (
     chi_to_epsilon,
     delens_shape,
     reduced_shear,
