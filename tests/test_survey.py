@@ -257,3 +257,24 @@ def test_position_prior_at_ra_dec_for_a_survey_fit(tmp_path, capsys):
     says = "halos.main.position: a prior at RA/Dec is converted about a survey catalogue's centre"
     with pytest.raises(BayeswlInputError, match=says):
         load_model(mpath)  # a model without a survey catalogue to take it about
+
+
+def test_position_error_ellipse_has_the_astronomers_position_angle():
+    """Samples with a known covariance: the ellipse's semi-axes are the square roots of its
+    eigenvalues and the PA is measured from north through east (x is west)."""
+    from bayeswl.report.fit_report import error_ellipse
+    from bayeswl.results import FitResult
+
+    rng = np.random.default_rng(3)
+    n = 200_000
+    for a, b, pa in ((2.0, 1.0, 90.0), (3.0, 0.5, 45.0), (1.5, 1.0, 150.0)):
+        t = np.radians(pa)
+        major = np.array([-np.sin(t), np.cos(t)])  # (west, north) of a PA east of north
+        minor = np.array([np.cos(t), np.sin(t)])
+        xy = rng.normal(size=(n, 1)) * a * major + rng.normal(size=(n, 1)) * b * minor
+        res = FitResult({}, ["h.x", "h.y"], {"params": xy, "logwt": np.zeros(n)}, {},
+                        np.full(2, np.nan))  # fmt: skip
+        e = error_ellipse(res, "h")
+        assert e["a_arcsec"] == pytest.approx(a, rel=0.01)
+        assert e["b_arcsec"] == pytest.approx(b, rel=0.01)
+        assert e["pa_deg"] == pytest.approx(pa, abs=0.5)

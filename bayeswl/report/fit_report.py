@@ -134,6 +134,7 @@ def _sky_rows(res: FitResult) -> list[dict]:
     if res.sky is None:
         return []
     std = dict(zip(res.param_names, res.estimates["std"], strict=True))
+    ellipse = {h: error_ellipse(res, h) for h in res.sky["halos"]}
     return [
         {
             "halo": h,
@@ -143,11 +144,25 @@ def _sky_rows(res: FitResult) -> list[dict]:
             # the posterior σ of x (west) and y (north) [arcsec]: the error of RA cos Dec, Dec
             "sigma_west_arcsec": float(std[f"{h}.x"]),
             "sigma_north_arcsec": float(std[f"{h}.y"]),
+            "ellipse_68": ellipse[h],
         }  # fmt: skip
         for i, h in enumerate(res.sky["halos"])
         for j, k in enumerate(res.sky["estimators"])
         if k in ("ml", "mean", "median")
     ]
+
+
+def error_ellipse(res: FitResult, halo: str) -> dict:
+    """The 1σ error ellipse of a halo's position from the weighted posterior covariance of
+    (x west, y north): semi-axes [arcsec] and the position angle of the major axis, east of
+    north [deg] (the astronomers' convention)."""
+    names = res.param_names
+    xy = res.samples["params"][:, [names.index(f"{halo}.x"), names.index(f"{halo}.y")]]
+    vals, vecs = np.linalg.eigh(np.cov(xy.T, aweights=res.weights()))
+    east, north = -vecs[0, 1], vecs[1, 1]  # the major axis; x is west
+    pa = float(np.degrees(np.arctan2(east, north)) % 180.0)
+    return {"a_arcsec": float(np.sqrt(vals[1])), "b_arcsec": float(np.sqrt(max(vals[0], 0.0))),
+            "pa_deg": pa}  # fmt: skip
 
 
 def _modes_cell(m: dict) -> str:
@@ -226,7 +241,14 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
                     f"halo positions (ICRS, degrees), tangent point ({c['centre_ra']:.6f}, "
                     f"{c['centre_dec']:+.6f}); survey calibration applied: "
                     f"{c.get('calibration_json') or '{}'}",
-                    ["halo", "estimator", "RA [deg]", "Dec [deg]", "σ west, north [″]"],
+                    [
+                        "halo",
+                        "estimator",
+                        "RA [deg]",
+                        "Dec [deg]",
+                        "σ west, north [″]",
+                        "1σ ellipse a, b [″], PA [° E of N]",
+                    ],  # fmt: skip
                     [
                         [
                             r["halo"],
@@ -234,6 +256,8 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
                             f"{r['ra_deg']:.6f}",
                             f"{r['dec_deg']:+.6f}",
                             f"{r['sigma_west_arcsec']:.2f}, {r['sigma_north_arcsec']:.2f}",
+                            f"{r['ellipse_68']['a_arcsec']:.2f}, {r['ellipse_68']['b_arcsec']:.2f}"
+                            f", {r['ellipse_68']['pa_deg']:.0f}",
                         ]
                         for r in report["sky"]
                     ],  # fmt: skip
