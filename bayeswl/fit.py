@@ -101,6 +101,9 @@ def fit_catalogue(
         # nautilus keeps its checkpoint as HDF5 and wants the suffix
         suffix = ".ckpt.h5" if settings.engine == "nautilus" else ".ckpt"
         ckpt = Path(out).with_name(Path(out).name + suffix)
+        if settings.engine == "dynesty" and not _checkpoint_key_available():
+            ckpt = None  # the fit itself goes on; only its checkpoint is not kept
+    if ckpt is not None:
         fp = fingerprint(model, loglike, settings)
         resume = _check_resume(ckpt, fp, resume)
     engine = run_nested
@@ -196,6 +199,7 @@ def fit_catalogue(
     )
     if out is not None:
         write_result(out, result)
+    if ckpt is not None:
         ckpt.unlink(missing_ok=True)
         _fingerprint_path(ckpt).unlink(missing_ok=True)
     return result
@@ -233,6 +237,20 @@ def fit_diagnostics(
     scatter = shape_scatter(loglike, theta_ml)
     return {"profile": profile, "scatter": scatter,
             "warnings": sanity_warnings(profile, ln_b, scatter)}  # fmt: skip
+
+
+def _checkpoint_key_available() -> bool:
+    """Whether this user's checkpoint key can be read or made; if not (a read-only home, a
+    bad BAYESWL_KEY_FILE), say so in one line: the fit runs without a checkpoint."""
+    from .signed_pickle import user_key
+
+    try:
+        user_key()
+    except BayeswlInputError as exc:
+        print(f"bayeswl: warning: {exc}; this fit keeps no checkpoint (no --resume)",
+              file=sys.stderr)  # fmt: skip
+        return False
+    return True
 
 
 def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str, str]:

@@ -139,6 +139,18 @@ def test_resume_never_unpickles_a_planted_checkpoint(files, tmp_path, capsys):
         assert not out.exists()
 
 
+def test_fit_without_a_usable_checkpoint_key_keeps_no_checkpoint(files, tmp_path, monkeypatch,
+                                                                  capsys):  # fmt: skip
+    (tmp_path / "plain").write_text("a file where the key's folder would be")
+    monkeypatch.setenv("BAYESWL_KEY_FILE", str(tmp_path / "plain" / "checkpoint.key"))
+    out = tmp_path / "fit.h5"
+    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+                   "--quiet")  # fmt: skip
+    assert rc == 0 and out.exists(), err
+    assert "warning:" in err and "this fit keeps no checkpoint" in err
+    assert not list(tmp_path.glob("*.ckpt*"))
+
+
 def test_checkpoint_key_readable_by_others_is_refused(tmp_path, monkeypatch):
     import bayeswl.signed_pickle as sp
 
