@@ -7,6 +7,7 @@ same task function runs everywhere; Dask is imported only when asked for.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing as mp
 import os
@@ -54,6 +55,21 @@ def _exit_with(driver: int) -> None:
     os._exit(1)
 
 
+@contextlib.contextmanager
+def _children_ignore_sigint():
+    """Workers are spawned (on submit) while SIGINT is ignored, so they start with it ignored:
+    a Ctrl-C to the process group cannot interrupt a worker still importing, before
+    :func:`worker_init` runs (it printed a KeyboardInterrupt traceback). A Ctrl-C in this short
+    window is lost; the driver gets the next."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        yield
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+
+
 def _pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(
         max_workers=workers,
@@ -93,7 +109,8 @@ class ProcessExecutor:
                 yield _run_alone(fn, pending.pop(i))
             if not pending:
                 break
-            futures = {self.pool.submit(fn, p): i for i, p in pending.items()}
+            with _children_ignore_sigint():
+                futures = {self.pool.submit(fn, p): i for i, p in pending.items()}
             try:
                 for f in as_completed(futures):
                     out = f.result()
@@ -116,7 +133,9 @@ class ProcessExecutor:
 def _run_alone(fn, payload: dict) -> dict:
     pool = _pool(1)
     try:
-        return pool.submit(fn, payload).result()
+        with _children_ignore_sigint():
+            future = pool.submit(fn, payload)
+        return future.result()
     except BrokenProcessPool:
         return {
             "key": payload.get("key", "?"),
