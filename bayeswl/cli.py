@@ -222,7 +222,8 @@ def _cmd_report(a) -> int:
     out = Path(a.out) if a.out else (
         Path(a.dir).with_name(Path(a.dir).stem + "_report") if one_fit else Path(a.dir) / "report"
     )  # fmt: skip
-    check_output(out, folder=True)
+    if a.out is None:  # a given --out was checked with every other command's
+        check_output(out, folder=True)
     if one_fit:
         from .report.fit_report import build_fit_report
 

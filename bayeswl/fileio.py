@@ -58,10 +58,8 @@ def check_output(
     path = Path(path)
     try:
         st = os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # NotADirectory: a file above it, below
         st = None
-    except NotADirectoryError:
-        st = None  # a file above it: reported below
     except OSError as exc:
         raise BayeswlInputError(f"cannot inspect ({exc.strerror})", source=source, key=key,
                                 value=str(path)) from None  # fmt: skip

@@ -85,6 +85,15 @@ def shear_profile(
     return out
 
 
+def model_lensing(loglike, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """κ and γ, (K, N), of the fit's model at K parameter points for the galaxies it used."""
+    space = loglike.space
+    with np.errstate(all="ignore"):
+        kappa, gamma = total_kappa_gamma(space.halos(np.atleast_2d(points)), loglike.x,
+                                         loglike.y, loglike.beta, space.geometry)  # fmt: skip
+    return np.atleast_2d(kappa), np.atleast_2d(gamma)
+
+
 def fitted_profile(
     loglike, theta: np.ndarray, centre: tuple[float, float], draws: np.ndarray | None = None,
     **kw,
@@ -92,13 +101,10 @@ def fitted_profile(
     """:func:`shear_profile` of the galaxies a fit used (its selection, its χ), with the
     prediction of the model at ``theta`` (e.g. the ML point) and, given posterior ``draws``
     (S, D), its 68% band."""
-    space = loglike.space
 
     def model_g(points: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
-            kappa, gamma = total_kappa_gamma(space.halos(np.atleast_2d(points)), loglike.x,
-                                             loglike.y, loglike.beta, space.geometry)  # fmt: skip
-            return np.atleast_2d(reduced_shear(kappa, gamma))
+            return reduced_shear(*model_lensing(loglike, points))
 
     g = model_g(theta)[0]
     band = None if draws is None or len(draws) == 0 else model_g(draws)
@@ -119,12 +125,8 @@ def shape_scatter(loglike, theta: np.ndarray | None = None) -> dict:
     not count, against what the likelihood assumes, √(σ² + σ_n²) (median over galaxies)."""
     e = np.asarray(loglike.e, dtype=complex)
     if theta is not None:
-        space = loglike.space
+        kappa, gamma = model_lensing(loglike, theta)
         with np.errstate(all="ignore"):
-            kappa, gamma = total_kappa_gamma(
-                space.halos(np.atleast_2d(theta)), loglike.x, loglike.y, loglike.beta,
-                space.geometry,
-            )  # fmt: skip
             src = delens_shape(e, gamma[0], 1.0 - kappa[0])
         e = np.where(np.isfinite(src), src, e)
     e = np.concatenate([e.real, e.imag])

@@ -25,6 +25,35 @@ def hash_str(s: str) -> int:
     return h
 
 
+#: a tiny SIS field: seconds to simulate and fit, for tests of inputs and of the machinery
+TINY_FIELD = {
+    "name": "sis_tiny_field",
+    "seed": 5,
+    "z_lens": 0.6,
+    "halos": {"h": {"profile": "sis", "x": 0.5, "y": 0.0, "m200": 8e14}},
+    "galaxies": {"density": 10, "field_size": 100},
+}
+
+
+def cli(capsys, *args) -> tuple[int, str]:
+    """``bayeswl ARGS`` in this process: its exit status and what it wrote to stderr."""
+    from bayeswl.cli import main
+
+    rc = main([str(a) for a in args])
+    return rc, capsys.readouterr().err
+
+
+def one_line_error(rc: int, err: str, *fragments: str) -> str:
+    """Assert a refusal: exit 2 and exactly one ``bayeswl: error:`` line holding every fragment;
+    return the line."""
+    assert rc == 2, (rc, err)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("bayeswl: error:"), err
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+    return lines[0]
+
+
 @pytest.fixture(scope="session", autouse=True)
 def checkpoint_key(tmp_path_factory):
     """Checkpoints of the tests are signed with a key of their own, not the user's."""

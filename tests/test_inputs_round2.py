@@ -13,11 +13,12 @@ from astropy.table import Table
 
 from bayeswl.batch.runspec import check_masses, check_realisations
 from bayeswl.catalogue import read_catalogue, write_catalogue
-from bayeswl.cli import main
 from bayeswl.config import field_from_dict, load_model, model_from_dict, parse_yaml_text
 from bayeswl.errors import SEED_MAX, BayeswlInputError
 from bayeswl.fileio import safe_name
 from bayeswl.simulate import simulate
+
+from .conftest import TINY_FIELD, cli, one_line_error
 
 MODEL = {
     "name": "sis_tiny",
@@ -26,13 +27,7 @@ MODEL = {
     },  # fmt: skip
     "sampler": {"nlive": 20, "queue_size": 10, "seed": 3},
 }
-FIELD = {
-    "name": "f",
-    "seed": 5,
-    "z_lens": 0.6,
-    "halos": {"h": {"profile": "sis", "x": 0.5, "y": 0.0, "m200": 8e14}},
-    "galaxies": {"density": 10, "field_size": 100},
-}
+FIELD = TINY_FIELD
 
 
 @pytest.fixture(scope="module")
@@ -40,12 +35,8 @@ def table():
     return simulate(field_from_dict(FIELD), 0)
 
 
-def _one_line(capsys, *args):
-    rc = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert rc == 2 and len(lines) == 1 and lines[0].startswith("bayeswl: error:"), (rc, err)
-    return lines[0]
+def _one_line(capsys, *args) -> str:
+    return one_line_error(*cli(capsys, *args))
 
 
 # -- catalogue columns -------------------------------------------------------------------------

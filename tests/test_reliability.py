@@ -23,6 +23,8 @@ from bayeswl.model import ModelSpace
 from bayeswl.results import load_result
 from bayeswl.simulate import simulate
 
+from .conftest import TINY_FIELD, cli, one_line_error
+
 MODEL = """
 name: sis_tiny
 halos:
@@ -33,13 +35,7 @@ halos:
     m200: fixed(8e14)
 sampler: {nlive: 20, queue_size: 10, seed: 3}
 """
-FIELD = {
-    "name": "sis_tiny_field",
-    "seed": 5,
-    "z_lens": 0.6,
-    "halos": {"h": {"profile": "sis", "x": 0.5, "y": 0.0, "m200": 8e14}},
-    "galaxies": {"density": 10, "field_size": 100},
-}
+FIELD = TINY_FIELD
 
 
 @pytest.fixture(scope="module")
@@ -51,20 +47,6 @@ def files(tmp_path_factory):
     return d
 
 
-def _cli(capsys, *args):
-    rc = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    return rc, err
-
-
-def _one_line_error(rc, err, *fragments):
-    assert rc == 2
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("bayeswl: error:"), err
-    for f in fragments:
-        assert f in lines[0], (f, lines[0])
-
-
 # -- fit --resume ----------------------------------------------------------------------------
 
 
@@ -73,25 +55,25 @@ def test_resume_refuses_a_checkpoint_of_another_fit_without_unpickling(files, tm
     ckpt = tmp_path / "fit.h5.ckpt"
     ckpt.write_bytes(b"not a pickle: reading it would raise")  # proves it is never unpickled
     # no fingerprint beside it
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
                    "--resume", "--quiet")  # fmt: skip
-    _one_line_error(rc, err, "fit.h5.ckpt", "without a readable fingerprint")
+    one_line_error(rc, err, "fit.h5.ckpt", "without a readable fingerprint")
     # a fingerprint of another model (another seed)
     other = load_model(files / "other.yaml")
     table = read_catalogue(files / "cat.h5")
     fp = fingerprint(other, build_likelihood(ModelSpace(other), table), sampler_settings(other))
     (tmp_path / "fit.h5.ckpt.json").write_text(json.dumps(fp))
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
                    "--resume", "--quiet")  # fmt: skip
-    _one_line_error(rc, err, "belongs to another fit", "model", "sampler settings or seed")
+    one_line_error(rc, err, "belongs to another fit", "model", "sampler settings or seed")
     assert ckpt.read_bytes().startswith(b"not a pickle")  # left as it was
     # another --nlive is another fit too
     same = load_model(files / "model.yaml")
     fp_same = fingerprint(same, build_likelihood(ModelSpace(same), table), sampler_settings(same))
     (tmp_path / "fit.h5.ckpt.json").write_text(json.dumps(fp_same))
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
                    "--resume", "--nlive", 30, "--quiet")  # fmt: skip
-    _one_line_error(rc, err, "sampler settings or seed")
+    one_line_error(rc, err, "sampler settings or seed")
 
 
 class _Plant:
@@ -132,9 +114,9 @@ def test_resume_never_unpickles_a_planted_checkpoint(files, tmp_path, capsys):
     }
     for what, blob in cases.items():
         (tmp_path / "fit.h5.ckpt").write_bytes(blob)
-        rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
+        rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
                        "--out", out, "--resume", "--quiet")  # fmt: skip
-        _one_line_error(rc, err, "fit.h5.ckpt", "not unpickling it")
+        one_line_error(rc, err, "fit.h5.ckpt", "not unpickling it")
         assert not marker.exists(), what
         assert not out.exists()
 
@@ -144,7 +126,7 @@ def test_fit_without_a_usable_checkpoint_key_keeps_no_checkpoint(files, tmp_path
     (tmp_path / "plain").write_text("a file where the key's folder would be")
     monkeypatch.setenv("BAYESWL_KEY_FILE", str(tmp_path / "plain" / "checkpoint.key"))
     out = tmp_path / "fit.h5"
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
                    "--quiet")  # fmt: skip
     assert rc == 0 and out.exists(), err
     assert "warning:" in err and "this fit keeps no checkpoint" in err
@@ -178,14 +160,14 @@ def test_out_that_is_not_a_regular_file_is_refused_before_anything_runs(files, t
     fit = ["fit", files / "cat.h5", "--model", files / "model.yaml", "--quiet", "--out"]
     for target, says in ((fifo, "it is a FIFO"), (link, "it is a symbolic link"),
                          (folder, "it is a folder")):  # fmt: skip
-        rc, err = _cli(capsys, *fit, target)
-        _one_line_error(rc, err, "--out", "must be a regular file", says)
-    rc, err = _cli(capsys, *fit, plain / "fit.h5")
-    _one_line_error(rc, err, "--out", "plain.txt is a regular file, not a folder")
-    rc, err = _cli(capsys, "simulate", files / "cat.h5", "--out", plain / "c.h5")
-    _one_line_error(rc, err, "--out", "plain.txt is a regular file")
-    rc, err = _cli(capsys, "batch", files / "model.yaml", "--out", plain)
-    _one_line_error(rc, err, "--out", "must be a folder", "it is a regular file")
+        rc, err = cli(capsys, *fit, target)
+        one_line_error(rc, err, "--out", "must be a regular file", says)
+    rc, err = cli(capsys, *fit, plain / "fit.h5")
+    one_line_error(rc, err, "--out", "plain.txt is a regular file, not a folder")
+    rc, err = cli(capsys, "simulate", files / "cat.h5", "--out", plain / "c.h5")
+    one_line_error(rc, err, "--out", "plain.txt is a regular file")
+    rc, err = cli(capsys, "batch", files / "model.yaml", "--out", plain)
+    one_line_error(rc, err, "--out", "must be a folder", "it is a regular file")
     assert plain.read_text() == "keep me" and link.resolve() == files / "cat.h5"
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
     with pytest.raises(BayeswlInputError, match="must be a regular file or not exist yet .*FIFO"):
@@ -195,7 +177,7 @@ def test_out_that_is_not_a_regular_file_is_refused_before_anything_runs(files, t
 
 def test_resume_without_checkpoint_says_so_and_fits(files, tmp_path, capsys):
     out = tmp_path / "sub" / "dir" / "fit.h5"  # --out in folders that do not exist yet
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml", "--out", out,
                    "--resume", "--quiet")  # fmt: skip
     assert rc == 0 and "no checkpoint" in err and "starting afresh" in err
     assert out.exists() and not (out.parent / "fit.h5.ckpt.json").exists()
@@ -204,24 +186,24 @@ def test_resume_without_checkpoint_says_so_and_fits(files, tmp_path, capsys):
 def test_fit_out_must_not_overwrite_its_inputs(files, capsys):
     before = (files / "cat.h5").read_bytes()
     for target in ("cat.h5", "model.yaml"):
-        rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
+        rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
                        "--out", files / target, "--quiet")  # fmt: skip
-        _one_line_error(rc, err, "--out", "would overwrite")
+        one_line_error(rc, err, "--out", "would overwrite")
     assert (files / "cat.h5").read_bytes() == before
 
 
 @pytest.mark.parametrize("args", [["--nlive", "0"], ["--nlive", "-1"], ["--seed", "-1"]])
 def test_command_line_sampler_values_are_validated(files, tmp_path, capsys, args):
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", files / "model.yaml",
                    "--out", tmp_path / "f.h5", "--quiet", *args)  # fmt: skip
-    _one_line_error(rc, err, "command line")
+    one_line_error(rc, err, "command line")
 
 
 def test_model_z_lens_must_match_the_catalogue(files, tmp_path, capsys):
     (tmp_path / "m.yaml").write_text(MODEL + "z_lens: 0.3\n")
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", tmp_path / "m.yaml",
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", tmp_path / "m.yaml",
                    "--out", tmp_path / "f.h5", "--quiet")  # fmt: skip
-    _one_line_error(rc, err, "z_lens", "0.6")
+    one_line_error(rc, err, "z_lens", "0.6")
 
 
 def test_compare_refuses_fits_of_different_catalogues(files, tmp_path, capsys):
@@ -231,8 +213,8 @@ def test_compare_refuses_fits_of_different_catalogues(files, tmp_path, capsys):
         assert main(["fit", str(src), "--model", str(files / "model.yaml"), "--out",
                      str(tmp_path / out), "--quiet"]) == 0  # fmt: skip
     capsys.readouterr()
-    rc, err = _cli(capsys, "compare", tmp_path / "a.h5", tmp_path / "b.h5")
-    _one_line_error(rc, err, "different catalogues")
+    rc, err = cli(capsys, "compare", tmp_path / "a.h5", tmp_path / "b.h5")
+    one_line_error(rc, err, "different catalogues")
 
 
 # -- YAML and run files ----------------------------------------------------------------------
@@ -334,10 +316,10 @@ def test_negative_or_nan_sigma_e_is_refused(files):
 
 def test_realisations_and_workers_from_the_command_line(files, tmp_path, capsys):
     p = _run_file(tmp_path, files)
-    rc, err = _cli(capsys, "batch", p, "--out", tmp_path / "o", "--realisations", 0)
-    _one_line_error(rc, err, "--realisations")
-    rc, err = _cli(capsys, "batch", p, "--out", tmp_path / "o", "--workers", -1)
-    _one_line_error(rc, err, "--workers")
+    rc, err = cli(capsys, "batch", p, "--out", tmp_path / "o", "--realisations", 0)
+    one_line_error(rc, err, "--realisations")
+    rc, err = cli(capsys, "batch", p, "--out", tmp_path / "o", "--workers", -1)
+    one_line_error(rc, err, "--workers")
 
 
 # -- the run store ---------------------------------------------------------------------------
@@ -445,8 +427,8 @@ def test_edited_or_incomplete_results_are_refused_and_redone(files, tmp_path, ca
         del f["estimates"]
     for path, says in zip(paths, ("does not match its checksum", "incomplete result file",
                                   "damaged result file"), strict=True):  # fmt: skip
-        rc, err = _cli(capsys, "summary", path)
-        _one_line_error(rc, err, path.name, says)
+        rc, err = cli(capsys, "summary", path)
+        one_line_error(rc, err, path.name, says)
     s = run_batch(run, out, workers=1, progress=False)
     assert s == {"total": 3, "done": 3, "failed": 0, "ran": 3}
     for path, mean in zip(paths, good, strict=True):
@@ -581,9 +563,9 @@ def test_statements_excluding_the_whole_prior_fail_before_sampling(files, tmp_pa
         "statements: [h.m200 > g.m200]\n"
         "sampler: {nlive: 20, queue_size: 10}\n"
     )
-    rc, err = _cli(capsys, "fit", files / "cat.h5", "--model", tmp_path / "m.yaml",
+    rc, err = cli(capsys, "fit", files / "cat.h5", "--model", tmp_path / "m.yaml",
                    "--out", tmp_path / "f.h5", "--quiet")  # fmt: skip
-    _one_line_error(rc, err, "statements exclude the whole prior")
+    one_line_error(rc, err, "statements exclude the whole prior")
     assert not (tmp_path / "f.h5.ckpt").exists()
 
 

@@ -150,19 +150,18 @@ def read_sky_catalogue(
                 value=col,
             )
 
-    def col(name):
+    def read(name):
         c = raw[needed[name]]
         v = np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
         if columns.missing:
             v = np.where(np.isin(v, columns.missing), np.nan, v)
         return v
 
-    for key in needed:
-        if key == "member":
-            continue
-        hits = np.isin(col(key), _SENTINELS)
+    cols = {key: read(key) for key in needed if key != "member"}  # each column read once
+    for key, v in cols.items():
+        hits = np.isin(v, _SENTINELS)
         if hits.any():
-            value = float(col(key)[hits][0])
+            value = float(v[hits][0])
             raise BayeswlInputError(
                 f"{int(hits.sum())} rows hold {value:g}, a missing-value sentinel? Declare it "
                 f"(columns.missing: [{value:g}]) so those rows count as missing, or remove them",
@@ -173,10 +172,10 @@ def read_sky_catalogue(
 
     def value(name):  # a calibration column, or one number, or absent
         v = getattr(columns, name)
-        return col(name) if isinstance(v, str) else v
+        return cols[name] if isinstance(v, str) else v
 
-    weights = col("weight") if "weight" in needed else None
-    raw_e = col("e1") + 1j * col("e2")
+    weights = cols.get("weight")
+    raw_e = cols["e1"] + 1j * cols["e2"]
     with np.errstate(invalid="ignore"):  # NaN rows are counted below, not warned about
         try:
             e, response, calibration = calibrate_shapes(
@@ -190,29 +189,28 @@ def read_sky_catalogue(
         e = e.real + 1j * columns.e2_sign * e.imag
         if columns.ellipticity == "epsilon":
             e = epsilon_to_chi(e)
-        x, y = sky_to_tangent(col("ra"), col("dec"), centre)
+        x, y = sky_to_tangent(cols["ra"], cols["dec"], centre)
         out = Table({"x": x, "y": y, "e1": e.real, "e2": e.imag})
-        if "sigma_e" in needed:
-            out["sigma_e"] = col("sigma_e") / response
-        if "weight" in needed:
-            w = col("weight")
-            out["sigma_total"] = np.where(w > 0, 1.0 / np.sqrt(np.where(w > 0, w, 1.0)), np.nan)
-            out["sigma_total"] /= response
+        if "sigma_e" in cols:
+            out["sigma_e"] = cols["sigma_e"] / response
+        if weights is not None:
+            usable = weights > 0
+            out["sigma_total"] = np.where(usable, 1.0 / np.sqrt(np.where(usable, weights, 1.0)),
+                                          np.nan) / response  # fmt: skip
         bad_z = np.zeros(len(out), bool)
-        if "z" in needed:
-            z = col("z")
+        if "z" in cols:
+            z = cols["z"]
             bad_z = ~(np.isfinite(z) & (z >= 0))
             out["z"] = np.where(bad_z, np.nan, z)  # left out only by a fit that uses z
         if "member" in needed:
             out["member"] = _member_flags(raw[needed["member"]], source=src, key=needed["member"])
         finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(raw_e.real) & np.isfinite(raw_e.imag)
-        if "sigma_e" in needed:
-            finite &= np.isfinite(col("sigma_e"))
+        if "sigma_e" in cols:
+            finite &= np.isfinite(cols["sigma_e"])
         weight_ok = np.ones(len(out), bool)
-        if "weight" in needed:
-            w = col("weight")
-            finite &= np.isfinite(w)
-            weight_ok = ~(w <= 0)  # a zero weight is unusable
+        if weights is not None:
+            finite &= np.isfinite(weights)
+            weight_ok = ~(weights <= 0)  # a zero weight is unusable
         inside = np.ones(len(out), bool)
         if field_size is not None:
             inside = (np.abs(out["x"]) <= field_size / 2) & (np.abs(out["y"]) <= field_size / 2)
