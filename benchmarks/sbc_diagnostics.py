@@ -4,6 +4,8 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py mcmc RUN DIR [--steps 4000]
     .venv/bin/python benchmarks/sbc_diagnostics.py wilks RUN [--realisations N] [--source-plane]
     .venv/bin/python benchmarks/sbc_diagnostics.py pair RUN A,B [--realisations N] [--dynesty]
+    .venv/bin/python benchmarks/sbc_diagnostics.py importance RUN DIR [--draws 20000] [--save F]
+    .venv/bin/python benchmarks/sbc_diagnostics.py missed RUN DIR
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -33,6 +35,24 @@ fixed at the truth in the model) with the run's own sampler settings, so grid an
 compared on the same catalogues: a grid that passes where the sampler fails puts the fault in
 the sampler; ``--sampler '{sample: unif, nlive: 500}'`` replaces settings of the model's.
 
+``importance`` re-weights every finished fit of a run directory to the exact posterior of its
+catalogue by importance sampling (:func:`bayeswl.analysis.reference.importance_reference`: a
+defensive mixture of Student-t kernels, 1.5× Scott's width, about 2000 points resampled from the
+fit, and 10% uniform draws on the unit cube; 20 000 draws, PSIS-smoothed weights). Where the
+Pareto k is below 0.7 the re-weighted posterior is exact within the proposal's reach (which is
+wider and heavier-tailed than the fit), so it corrects a fit that is too narrow within its modes
+or has lost a ridge's tail, but not a mode neither reaches. It prints the SBC of the fits and of
+the re-weighted posteriors side by side with the acceptance verdict of each
+(:func:`bayeswl.analysis.calibration.sbc_verdict`), and per parameter σ(fit)/σ(IS) and the KS
+distance over the fits with reliable weights. Cost: ~5 s per fit (most of it the proposal's
+density at 20 000 × 2000 kernel pairs).
+
+``missed`` looks for regions of high likelihood that a fit never reached: per fit, ln L
+maximised locally from the truth (as ``wilks`` does) against the largest ln L among the fit's
+samples. A fit's largest ln L lies a few tenths below the maximum (its samples are the
+posterior's; in 8 dimensions ~0.5 below); a gap of several units is a region the fit has no
+sample of (a mode, or a spike of a galaxy on a critical curve).
+
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
 started from 64 draws of the fit's own weighted samples, and prints, per parameter, the
@@ -45,6 +65,7 @@ narrow or displaced within its mode, not modes the nested sampler never found.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -55,11 +76,17 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
 
-from bayeswl.analysis.calibration import pit, sbc_summary  # noqa: E402
+from bayeswl.analysis.calibration import (  # noqa: E402
+    pit,
+    sbc_summary,
+    sbc_verdict,
+    variance_ratio,
+)
 from bayeswl.batch.runspec import RunSpec, load_run  # noqa: E402
 from bayeswl.batch.store import RunStore  # noqa: E402
 from bayeswl.batch.tasks import make_tasks, pin_threads, task_payload  # noqa: E402
 from bayeswl.config import field_from_dict  # noqa: E402
+from bayeswl.estimators import weighted_mean_std  # noqa: E402
 from bayeswl.fit import truth_vector  # noqa: E402
 from bayeswl.likelihood import PriorTransform, build_likelihood  # noqa: E402
 from bayeswl.model import ModelSpace  # noqa: E402
@@ -68,11 +95,18 @@ from bayeswl.results import load_result  # noqa: E402
 from bayeswl.simulate import simulate  # noqa: E402
 
 GRID = 4001
+#: seed of the importance-sampling references (with the realisation: one stream each)
+IMPORTANCE_SEED = 20261217
+#: Pareto k below which an importance-sampled estimate is reliable (Vehtari et al. 2024)
+KHAT_RELIABLE = 0.7
 
 
 def task_catalogue(run: RunSpec, realisation: int):
     """The task of one realisation (the run's first configuration and model) and its catalogue,
-    simulated again from the task's seeds."""
+    simulated again from the task's seeds; a realisation beyond the run file's count is drawn
+    as a longer run would draw it (each realisation's seeds depend on its index only)."""
+    if realisation >= run.realisations:
+        run = run.shrink(realisations=realisation + 1)
     task = next(t for t in make_tasks(run) if t.realisation == realisation)
     payload = task_payload(run, task)
     return task, simulate(field_from_dict(payload["field"], source=run.source), realisation)
@@ -129,12 +163,16 @@ def conditional_pits(
     bad = [p for p in names if p not in one_d]
     if bad:
         raise SystemExit(f"{run_path}: no one-dimensional prior for {', '.join(bad)}")
-    pits: dict[str, list[float]] = {p: [] for p in names}
-    for k in range(n):
-        sp, like, truth, _ = task_problem(run, k)
-        for p in names:
-            pits[p].append(_conditional_pit(sp, like, truth, sp.names.index(p)))
-    return {p: np.array(v) for p, v in pits.items()}
+    with ProcessPoolExecutor(2) as pool:
+        rows = list(pool.map(_conditional_one, [(run_path, k, names) for k in range(n)]))
+    return {p: np.array([r[j] for r in rows]) for j, p in enumerate(names)}
+
+
+def _conditional_one(job: tuple[str, int, list[str]]) -> list[float]:
+    pin_threads()
+    run_path, k, names = job
+    sp, like, truth, _ = task_problem(load_run(run_path), k)
+    return [_conditional_pit(sp, like, truth, sp.names.index(p)) for p in names]
 
 
 PAIR_GRID = 600
@@ -271,6 +309,93 @@ def mcmc(run_path: str, out_dir: str, steps: int) -> None:
               f"{np.median(stack['mix'][:, j]):.2f}σ")  # fmt: skip
 
 
+def _importance_one(job: tuple[str, str, int, int]) -> dict:
+    from bayeswl.analysis.reference import compare_to_reference, importance_reference
+
+    run_path, out_dir, k, draws = job
+    pin_threads()
+    space, like, truth, key = task_problem(load_run(run_path), k)
+    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    transform = PriorTransform(space)
+    w = res.weights()
+    rng = np.random.default_rng([IMPORTANCE_SEED, k])
+    ref = importance_reference(unit_cube_logp(like, transform), res.samples["u"], w, rng,
+                               n_draws=draws)  # fmt: skip
+    keep = np.isfinite(ref.log_weights)
+    params, rw = transform.batch(ref.u[keep]), ref.weights[keep]
+    cmp = compare_to_reference(res.param_names, res.samples["params"], w, params, rw)
+    mean, sd = weighted_mean_std(params, rw)
+    return {
+        "realisation": k, "names": res.param_names, "truth": truth,
+        "pit_ns": pit(res.samples["params"], w, truth), "pit_is": pit(params, rw, truth),
+        "mean_ns": res.estimates["mean"], "sd_ns": res.estimates["std"],
+        "mean_is": mean, "sd_is": sd,
+        "sigma_ratio": np.array([cmp[n]["sigma_ratio"] for n in res.param_names]),
+        "ks": np.array([cmp[n]["ks"] for n in res.param_names]),
+        "ks_chance": cmp[res.param_names[0]]["ks_chance"],
+        "khat": ref.khat, "ess": ref.ess,
+        "dlogz": (ref.log_z - float(res.attrs.get("log_prior_volume", 0.0))) - res.logz,
+    }  # fmt: skip
+
+
+def _verdict_lines(rows: list[dict], how: str) -> list[str]:
+    names = rows[0]["names"]
+    pits = {n: np.array([r[f"pit_{how}"][j] for r in rows]) for j, n in enumerate(names)}
+    ratios = {
+        n: variance_ratio(
+            np.array([r[f"mean_{how}"][j] for r in rows]),
+            np.array([r[f"sd_{how}"][j] for r in rows]),
+            np.array([r["truth"][j] for r in rows]),
+        )  # fmt: skip
+        for j, n in enumerate(names)
+        if n.rsplit(".", 1)[-1] in ("x", "y")
+    }
+    v = sbc_verdict(pits, ratios)
+    out = [coverage_line(f"{n} {how.upper()}", u) for n, u in pits.items()]
+    out.append(f"{how.upper()} mean coverage over parameters: " + ", ".join(
+        f"{lv}% {c['fraction']:.3f} ± {c['error']:.3f} ({c['pull']:+.1f})"
+        for lv, c in v["mean_coverage"].items()))  # fmt: skip
+    out.append(f"{how.upper()} E[var]/E[err²]: " + ", ".join(
+        f"{n} {r['ratio']:.2f} ± {r['error']:.2f}" for n, r in ratios.items()))  # fmt: skip
+    verdict = "PASS" if v["passes"] else "FAIL: " + "; ".join(v["failures"])
+    out.append(f"{how.upper()} verdict: {verdict}")
+    return out
+
+
+def importance(run_path: str, out_dir: str, draws: int, save: str | None) -> None:
+    """Each finished fit of a calibration run re-weighted to its exact posterior by importance
+    sampling from a widened proposal built from the fit (:func:`importance_reference`); the SBC
+    of the fits and of the re-weighted posteriors side by side, and per parameter σ(fit)/σ(IS)."""
+    run = load_run(run_path)
+    done = set(RunStore(Path(out_dir)).done_keys())
+    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    with ProcessPoolExecutor(2) as ex:
+        rows = list(ex.map(_importance_one, [(run_path, out_dir, k, draws) for k in reals]))
+    names = rows[0]["names"]
+    khat = np.array([r["khat"] for r in rows])
+    good = [r for r in rows if r["khat"] < KHAT_RELIABLE]
+    print(f"== {out_dir}: {len(rows)} fits re-weighted by importance sampling ({draws} draws "
+          f"each, seed {IMPORTANCE_SEED}); Pareto k < {KHAT_RELIABLE} in {len(good)}, median k "
+          f"{np.median(khat):.2f}, max {khat.max():.2f}; median ESS "
+          f"{np.median([r['ess'] for r in rows]):.0f}; ln Z(IS) − ln Z(fit) median "
+          f"{np.median([r['dlogz'] for r in rows]):+.3f} (10–90% "
+          f"{np.quantile([r['dlogz'] for r in rows], 0.1):+.3f} … "
+          f"{np.quantile([r['dlogz'] for r in rows], 0.9):+.3f})")  # fmt: skip
+    for how in ("ns", "is"):
+        print("\n".join(_verdict_lines(rows, how)))
+    sr = np.array([r["sigma_ratio"] for r in good])
+    ks = np.array([r["ks"] for r in good])
+    print(f"σ(fit)/σ(IS) over the {len(good)} fits with reliable weights: median (10–90%), "
+          f"median KS (chance {np.median([r['ks_chance'] for r in good]):.3f})")  # fmt: skip
+    for j, n in enumerate(names):
+        print(f"  {n:12s} {np.median(sr[:, j]):.3f} ({np.quantile(sr[:, j], 0.1):.3f}–"
+              f"{np.quantile(sr[:, j], 0.9):.3f})  KS {np.median(ks[:, j]):.3f}")  # fmt: skip
+    if save:
+        Path(save).write_text(json.dumps(
+            [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
+             for r in rows], indent=1))  # fmt: skip
+
+
 def _scales(space, truth: np.ndarray) -> np.ndarray:
     out = []
     for name, t in zip(space.names, truth, strict=True):
@@ -279,9 +404,31 @@ def _scales(space, truth: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _wilks_one(job: tuple[str, int, bool]) -> float:
+def local_max(space, like, start: np.ndarray) -> tuple[float, np.ndarray]:
+    """ln L maximised locally from ``start`` within the prior's support (Nelder–Mead in
+    parameters scaled by :func:`_scales`, restarted once from its first optimum)."""
     from scipy.optimize import minimize
 
+    scale = _scales(space, start)
+
+    def f(z):  # within the prior's support: weakly constrained parameters (a sub-halo's c200)
+        theta = start + z * scale  # otherwise wander far outside it, where Wilks says nothing
+        if not np.isfinite(space.log_prior(theta[None, :])[0]):
+            return 1e300
+        v = like(theta)
+        return -v if np.isfinite(v) else 1e300
+
+    z = np.zeros(start.size)
+    for _ in range(2):  # a restart from the first optimum
+        simplex = np.vstack([z, z + 0.5 * np.eye(start.size)])
+        res = minimize(f, z, method="Nelder-Mead", options={
+            "initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-7,
+            "maxfev": 2000 * start.size, "adaptive": True})  # fmt: skip
+        z = res.x
+    return float(-res.fun), start + z * scale
+
+
+def _wilks_one(job: tuple[str, int, bool]) -> float:
     pin_threads()
     run_path, k, source_plane = job
     space, like, truth, _ = task_problem(load_run(run_path), k)
@@ -290,24 +437,51 @@ def _wilks_one(job: tuple[str, int, bool]) -> float:
         sig = float(np.hypot(like.sigma, np.max(like.sigma_noise)))
         like = type(like)(space, like.x[keep], like.y[keep], like.e[keep],
                           np.broadcast_to(like.beta, like.x.shape)[keep], sig)  # fmt: skip
-    scale = _scales(space, truth)
-    at_truth = like(truth)
+    return float(2.0 * (local_max(space, like, truth)[0] - like(truth)))
 
-    def f(z):  # within the prior's support: weakly constrained parameters (a sub-halo's c200)
-        theta = truth + z * scale  # otherwise wander far outside it, where Wilks says nothing
-        if not np.isfinite(space.log_prior(theta[None, :])[0]):
-            return 1e300
-        v = like(theta)
-        return -v if np.isfinite(v) else 1e300
 
-    z = np.zeros(truth.size)
-    for _ in range(2):  # a restart from the first optimum
-        simplex = np.vstack([z, z + 0.5 * np.eye(truth.size)])
-        res = minimize(f, z, method="Nelder-Mead", options={
-            "initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-7,
-            "maxfev": 2000 * truth.size, "adaptive": True})  # fmt: skip
-        z = res.x
-    return float(2.0 * (-res.fun - at_truth))
+def _missed_one(job: tuple[str, str, int]) -> dict:
+    pin_threads()
+    run_path, out_dir, k = job
+    space, like, truth, key = task_problem(load_run(run_path), k)
+    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    best, at = local_max(space, like, truth)
+    logl = res.samples["logl"]
+    return {
+        "realisation": k, "gap": best - float(np.max(logl)), "at": at,
+        "fit_best": res.samples["params"][int(np.argmax(logl))], "sd": res.estimates["std"],
+        "pit": pit(res.samples["params"], res.weights(), truth), "names": res.param_names,
+    }  # fmt: skip
+
+
+def missed(run_path: str, out_dir: str) -> None:
+    """Regions of high likelihood that a run's fits never reached: per fit, ln L maximised
+    locally from the truth against the largest ln L the sampler found. A sampler that explores
+    its posterior has met a point as good as any near the truth (its live set ends at the
+    maximum); a gap > 1 is a region of the posterior the fit has no sample of."""
+    run = load_run(run_path)
+    done = set(RunStore(Path(out_dir)).done_keys())
+    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    with ProcessPoolExecutor(2) as ex:
+        rows = list(ex.map(_missed_one, [(run_path, out_dir, k) for k in reals]))
+    gap = np.array([r["gap"] for r in rows])
+    names = rows[0]["names"]
+    p = np.array([r["pit"] for r in rows])
+    out95 = np.any((p < 0.025) | (p > 0.975), axis=1)
+    print(f"== {out_dir}: {len(rows)} fits; ln L maximised from the truth − the fit's largest ln L")
+    print(f"gap > 0.5 in {np.sum(gap > 0.5)}, > 1 in {np.sum(gap > 1)}, > 3 in {np.sum(gap > 3)}; "
+          f"median {np.median(gap):+.2f}, max {gap.max():+.2f}")  # fmt: skip
+    for lab, sel in (("gap > 1", gap > 1), ("gap <= 1", gap <= 1)):
+        if sel.any():
+            print(f"  {lab}: {sel.sum()} fits, a truth outside some 95% interval in "
+                  f"{out95[sel].mean():.2f} of them")  # fmt: skip
+    for i in np.argsort(-gap)[:8]:
+        r = rows[i]
+        moved = np.abs(r["at"] - r["fit_best"]) / r["sd"]
+        far = int(np.argmax(moved))
+        print(f"  r{r['realisation']:04d} gap {r['gap']:+.2f}; largest move {names[far]} "
+              f"({moved[far]:.1f} posterior σ): fit's best {r['fit_best'][far]:.4g}, optimum "
+              f"near the truth {r['at'][far]:.4g}")  # fmt: skip
 
 
 def wilks(run_path: str, realisations: int | None, source_plane: bool) -> None:
@@ -347,6 +521,14 @@ def main() -> None:
     pr.add_argument("--dynesty", action="store_true")
     pr.add_argument("--sampler", type=yaml.safe_load, default={},
                     help="sampler settings over the model's (YAML)")  # fmt: skip
+    im = sub.add_parser("importance")
+    im.add_argument("run")
+    im.add_argument("dir")
+    im.add_argument("--draws", type=int, default=20_000)
+    im.add_argument("--save", help="per-fit numbers as JSON")
+    ms = sub.add_parser("missed")
+    ms.add_argument("run")
+    ms.add_argument("dir")
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -356,6 +538,10 @@ def main() -> None:
         conditional(a.run, a.realisations, a.params)
     elif a.cmd == "pair":
         pair(a.run, a.pair, a.realisations, a.dynesty, a.sampler)
+    elif a.cmd == "importance":
+        importance(a.run, a.dir, a.draws, a.save)
+    elif a.cmd == "missed":
+        missed(a.run, a.dir)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -448,10 +448,10 @@ def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run()
     import dynesty.sampler
     import dynesty.utils
 
-    from bayeswl.sampling import (
+    from bayeswl.dynesty_patches import (
         FAST_PATHS,
-        _dynesty_fast_paths,
         get_seed_sequence,
+        installed,
         progress_integration,
     )
 
@@ -478,22 +478,43 @@ def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run()
             ours[n]
     for name in FAST_PATHS:
         assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
-    with _dynesty_fast_paths():
+    with installed():
         assert dynesty.sampler.progress_integration is progress_integration
         assert dynesty.sampler.get_seed_sequence is get_seed_sequence
     for name in FAST_PATHS:
         assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
 
 
+def test_patches_are_installed_only_for_the_dynesty_versions_they_were_checked_against(
+    monkeypatch,
+):
+    """A dynesty outside :data:`bayeswl.dynesty_patches.TESTED` (a release after the pin, an
+    unparsable version) runs its own code: nothing is replaced during the block."""
+    import dynesty.sampler
+
+    import bayeswl.dynesty_patches as patches
+
+    assert patches.dynesty_is_tested("3.2.0") and patches.dynesty_is_tested("3.0.1")
+    assert not patches.dynesty_is_tested("3.3.0") and not patches.dynesty_is_tested("2.1.4")
+    assert not patches.dynesty_is_tested("dev")
+    assert patches.dynesty_is_tested()  # the installed one (pyproject pins the same range)
+    monkeypatch.setattr(patches, "dynesty_is_tested", lambda *a: False)
+    own_fill = dynesty.sampler.Sampler._fill_queue
+    with patches.installed():
+        assert dynesty.sampler.Sampler._fill_queue is own_fill
+        for name in patches.FAST_PATHS:
+            assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
+
+
 def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
     """The start points and ellipsoids of a proposal queue drawn in one pass
-    (:func:`bayeswl.sampling.draw_starts`) are the ones dynesty's ``propose_live`` draws point
-    by point: a two-peak fit (a multi-ellipsoid bound of several ellipsoids) gives the same run
-    to the bit with dynesty proposing every queue itself; a queue that falls back leaves the
+    (:func:`bayeswl.dynesty_patches.draw_starts`) are the ones dynesty's ``propose_live`` draws
+    point by point: a two-peak fit (a multi-ellipsoid bound of several ellipsoids) gives the same
+    run to the bit with dynesty proposing every queue itself; a queue that falls back leaves the
     generator where it was; dynesty's method is back after the run."""
     import dynesty.sampler
 
-    import bayeswl.sampling as sampling
+    import bayeswl.dynesty_patches as patches
 
     class TwoPeaks:
         @staticmethod
@@ -506,7 +527,7 @@ def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
     space = ModelSpace(_two_mass_model(False))
     settings = {**SETTINGS, "nlive": 200, "queue_size": 20, "dlogz": 0.5, "bound": "multi"}
     used, ells = [], []
-    draw = sampling.draw_starts
+    draw = patches.draw_starts
 
     def counted(sampler, loglstar):
         starts = draw(sampler, loglstar)
@@ -515,17 +536,17 @@ def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
             ells.append(len(sampler.bound.ells))
             # forcing the fallback after the draws leaves rstate as it was
             before = sampler.rstate.bit_generator.state
-            monkeypatch.setattr(sampling, "_CONTAINS_MARGIN", 2.0)
+            monkeypatch.setattr(patches, "_CONTAINS_MARGIN", 2.0)
             assert draw(sampler, loglstar) is None
-            monkeypatch.setattr(sampling, "_CONTAINS_MARGIN", 1e-9)
+            monkeypatch.setattr(patches, "_CONTAINS_MARGIN", 1e-9)
             assert sampler.rstate.bit_generator.state == before
         return starts
 
-    monkeypatch.setattr(sampling, "draw_starts", counted)
+    monkeypatch.setattr(patches, "draw_starts", counted)
     fast = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
     assert sum(used) > 10 and max(ells) >= 2
-    assert dynesty.sampler.Sampler._fill_queue is sampling._DYNESTY_FILL_QUEUE
-    monkeypatch.setattr(sampling, "draw_starts", lambda sampler, loglstar: None)
+    assert dynesty.sampler.Sampler._fill_queue is patches._DYNESTY_FILL_QUEUE
+    monkeypatch.setattr(patches, "draw_starts", lambda sampler, loglstar: None)
     own = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
     assert np.array_equal(fast.samples_u, own.samples_u) and np.array_equal(fast.logl, own.logl)
     assert fast.ncall == own.ncall and fast.logz == own.logz

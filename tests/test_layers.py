@@ -28,7 +28,7 @@ LAYERS = {
     "profiles": 1,
     **dict.fromkeys(["lensing", "noise", "priors", "regions"], 2),
     "config": 3,
-    **dict.fromkeys(["model", "sampling", "sampling_nautilus"], 4),
+    **dict.fromkeys(["model", "dynesty_patches", "sampling", "sampling_nautilus"], 4),
     **dict.fromkeys(["likelihood", "simulate", "polish", "results"], 5),
     **dict.fromkeys(["skyproj", "shear_profile"], 6),
     "fit": 7,

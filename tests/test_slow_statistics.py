@@ -150,3 +150,28 @@ def test_noisy_likelihood_ratio_against_the_noise_free_control():
     ref = np.array([_wilks_one((control, k, False)) for k in range(16)])
     assert new.max() < stats.chi2(8).ppf(0.999)
     assert new.mean() < ref.mean() + 2.5, (new.mean(), ref.mean())
+
+
+def test_shipped_posteriors_agree_with_their_importance_sampled_reference(tmp_path):
+    """The shipped NFW + NFW settings on the paper's mass range (runs/sbc_nfw_paper_range.yaml,
+    its first 8 realisations): re-weighted by importance sampling from a widened, heavy-tailed
+    proposal (benchmarks/sbc_diagnostics.py importance), each fit with reliable weights (Pareto
+    k < 0.7) has σ(fit)/σ(reference) within 0.8–1.25 in every parameter, and the median over
+    fits and parameters within 0.95–1.05 (docs/calibration.md, 550 fits: median 0.99–1.01 per
+    parameter, 10–90% 0.91–1.10)."""
+    import sys
+
+    from bayeswl.batch.driver import run_batch
+    from bayeswl.batch.runspec import load_run
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from sbc_diagnostics import _importance_one
+
+    run_file = str(REPO / "runs/sbc_nfw_paper_range.yaml")
+    run_batch(load_run(run_file).shrink(realisations=8), tmp_path, progress=False)
+    rows = [_importance_one((run_file, str(tmp_path), k, 20_000)) for k in range(8)]
+    good = [r for r in rows if r["khat"] < 0.7]
+    assert len(good) >= 5, [r["khat"] for r in rows]
+    ratios = np.array([r["sigma_ratio"] for r in good])
+    assert np.all((ratios > 0.8) & (ratios < 1.25)), ratios
+    assert 0.95 < np.median(ratios) < 1.05, np.median(ratios)

@@ -1,0 +1,17 @@
+# A second, independent draw of runs/sbc_nfw_paper_range.yaml: the same model, priors and
+# settings with another seed (2601) and 400 realisations, to tell a shortfall of seed 2501's 200
+# truths from chance (docs/calibration.md, "The paper-range shortfall, measured against
+# importance-sampled posteriors").
+name: sbc_nfw_paper_range_b
+seed: 2601
+field: fields/baseline.yaml
+calibration: {truths: prior}
+configs: {noise_pz: {}}
+realisations: 400
+models: [../models/nfw_main_sub.yaml]
+model_overrides:
+  name: nfw_main_sub_paper_range
+  halos:
+    main: {m200: uniform(1e14, 8e14)}
+    sub1: {m200: uniform(1e13, 8e13)}
+  likelihood: {z_source: per_galaxy}
