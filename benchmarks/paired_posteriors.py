@@ -24,8 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bayeswl.batch.store import RunStore
-from bayeswl.batch.tasks import catalogue_key_of
+from bayeswl.batch.store import RunStore, catalogue_key_of
 from bayeswl.results import load_result
 
 

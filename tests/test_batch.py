@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from bayeswl.batch.driver import run_batch
-from bayeswl.batch.runspec import load_run
-from bayeswl.batch.store import RunStore
-from bayeswl.batch.tasks import catalogue_key_of, make_tasks
+from bayeswl.batch.runspec import load_run, mass_label
+from bayeswl.batch.store import RunStore, catalogue_key_of, split_task_key
+from bayeswl.batch.tasks import make_tasks
 from bayeswl.errors import BayeswlInputError
 from bayeswl.results import load_result
 
@@ -74,6 +74,8 @@ def test_task_grid_and_seeds(tiny_run):
     # a task key maps back to its catalogue's key (the key less the model)
     for t in tasks:
         assert catalogue_key_of(t.key) == t.catalogue_key
+        assert split_task_key(t.key) == (t.config, mass_label(t.mass), t.model,
+                                         f"r{t.realisation:04d}")  # fmt: skip
 
 
 def test_run_nlive_takes_a_queue_that_fits(tiny_run, tmp_path):

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..batch.store import split_task_key
 from ..estimators import ESTIMATORS
 from ..profiles import get_profile
 from ..results import load_result
@@ -35,7 +36,7 @@ def collect(store) -> list[dict]:
     rows = []
     for key in store.done_keys():
         res = load_result(store.result_path(key))
-        config, mass_label, model, real = key.split("/")
+        config, mass_label, model, real = split_task_key(key)
         truth = res.truth_fields()
         model_cfg = yaml.safe_load(res.provenance.get("model_yaml", "") or "{}") or {}
         rows.append(

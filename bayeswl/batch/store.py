@@ -47,6 +47,29 @@ def _read_lock(path: Path) -> dict | None:
         return None
 
 
+def task_key(config: str, mass_label: str, model: str, realisation: int) -> str:
+    """The key of a task, ``config/mass/model/rNNNN``: the one place its format is written (the
+    result's path under ``results/`` and its name in tasks.json)."""
+    return f"{config}/{mass_label}/{model}/r{realisation:04d}"
+
+
+def catalogue_key(config: str, mass_label: str, realisation: int) -> str:
+    """The key of a simulated catalogue, ``config/mass/rNNNN`` (shared by every model)."""
+    return f"{config}/{mass_label}/r{realisation:04d}"
+
+
+def split_task_key(key: str) -> tuple[str, str, str, str]:
+    """(config, mass label, model, ``rNNNN``) of a :func:`task_key`."""
+    config, mass, model, real = key.split("/")
+    return config, mass, model, real
+
+
+def catalogue_key_of(key: str) -> str:
+    """The catalogue key of a task key: the task's less its model."""
+    config, mass, _model, real = split_task_key(key)
+    return f"{config}/{mass}/{real}"
+
+
 def checked_key(key: object, root: Path | str = "") -> str:
     """A task or catalogue key (``a/b/c``) whose every part is a safe name
     (:func:`bayeswl.fileio.safe_name`), so that no key, from a run file or from a worker, makes
@@ -282,8 +305,8 @@ class RunStore:
         """{catalogue key: {model: result path}} for finished tasks."""
         out: dict[str, dict[str, Path]] = {}
         for key in self.done_keys():
-            config, mass, model, real = key.split("/")
-            out.setdefault(f"{config}/{mass}/{real}", {})[model] = self.result_path(key)
+            model = split_task_key(key)[2]
+            out.setdefault(catalogue_key_of(key), {})[model] = self.result_path(key)
         return out
 
     def status(self) -> dict:

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import BayeswlInputError
 from .runspec import MAX_TASKS, RunSpec, mass_label
+from .store import catalogue_key, task_key
 
 THREAD_VARS = (
     "OMP_NUM_THREADS",
@@ -54,17 +55,11 @@ class Task:
 
     @property
     def key(self) -> str:
-        return f"{self.config}/{mass_label(self.mass)}/{self.model}/r{self.realisation:04d}"
+        return task_key(self.config, mass_label(self.mass), self.model, self.realisation)
 
     @property
     def catalogue_key(self) -> str:
-        return f"{self.config}/{mass_label(self.mass)}/r{self.realisation:04d}"
-
-
-def catalogue_key_of(key: str) -> str:
-    """The catalogue key of a task key: ``config/mass/model/rNNNN`` less its model."""
-    config_mass, _model, realisation = key.rsplit("/", 2)
-    return f"{config_mass}/{realisation}"
+        return catalogue_key(self.config, mass_label(self.mass), self.realisation)
 
 
 def field_seed(run_seed: int, config: str, mass: float) -> int:
