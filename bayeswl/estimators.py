@@ -70,8 +70,11 @@ def estimates(
 def equal_weight_indices(logwt: np.ndarray, seed: int, n: int | None = None) -> np.ndarray:
     """Indices of an equal-weight resample (systematic resampling, seeded), length n."""
     w = normalised_weights(logwt)
-    n = len(w) if n is None else n
-    rng = np.random.default_rng(seed)
+    return systematic_indices(w, len(w) if n is None else n, np.random.default_rng(seed))
+
+
+def systematic_indices(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n indices of a systematic resample of normalised weights ``w`` (one uniform draw)."""
     positions = (rng.random() + np.arange(n)) / n
     idx = np.searchsorted(np.cumsum(w), positions)
     return np.minimum(idx, len(w) - 1)

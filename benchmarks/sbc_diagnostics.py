@@ -78,9 +78,9 @@ from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
 
 from bayeswl.analysis.calibration import (  # noqa: E402
     pit,
+    position_variance_ratios,
     sbc_summary,
     sbc_verdict,
-    variance_ratio,
 )
 from bayeswl.batch.runspec import RunSpec, load_run  # noqa: E402
 from bayeswl.batch.store import RunStore  # noqa: E402
@@ -119,6 +119,20 @@ def task_problem(run: RunSpec, realisation: int):
     space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
     like = build_likelihood(space, table)
     return space, like, truth_vector(space.names, table.meta["truth"]), task.key
+
+
+def finished_realisations(run_path: str, out_dir: str) -> list[int]:
+    """Realisations of the run's first configuration and model with a result in ``out_dir``."""
+    run = load_run(run_path)
+    done = set(RunStore(Path(out_dir)).done_keys())
+    return [t.realisation for t in make_tasks(run) if t.key in done]
+
+
+def fit_problem(run_path: str, out_dir: str, k: int):
+    """:func:`task_problem` of realisation k and its finished fit: space, likelihood, truth
+    vector and the result."""
+    space, like, truth, key = task_problem(load_run(run_path), k)
+    return space, like, truth, load_result(RunStore(Path(out_dir)).result_path(key))
 
 
 def coverage_line(name: str, pits: np.ndarray) -> str:
@@ -272,8 +286,7 @@ def conditional(run_path: str, realisations: int | None, params: list[str] | Non
 def _mcmc_one(job: tuple[str, str, int, int]):
     run_path, out_dir, k, steps = job
     pin_threads()
-    space, like, truth, key = task_problem(load_run(run_path), k)
-    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    space, like, truth, res = fit_problem(run_path, out_dir, k)
     transform = PriorTransform(space)
     logp = unit_cube_logp(like, transform)
     rng = np.random.default_rng(1000 + k)
@@ -293,9 +306,7 @@ def _mcmc_one(job: tuple[str, str, int, int]):
 
 
 def mcmc(run_path: str, out_dir: str, steps: int) -> None:
-    run = load_run(run_path)
-    done = set(RunStore(Path(out_dir)).done_keys())
-    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    reals = finished_realisations(run_path, out_dir)
     with ProcessPoolExecutor(2) as ex:
         rows = list(ex.map(_mcmc_one, [(run_path, out_dir, k, steps) for k in reals]))
     names = rows[0]["names"]
@@ -314,8 +325,7 @@ def _importance_one(job: tuple[str, str, int, int]) -> dict:
 
     run_path, out_dir, k, draws = job
     pin_threads()
-    space, like, truth, key = task_problem(load_run(run_path), k)
-    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    space, like, truth, res = fit_problem(run_path, out_dir, k)
     transform = PriorTransform(space)
     w = res.weights()
     rng = np.random.default_rng([IMPORTANCE_SEED, k])
@@ -341,15 +351,9 @@ def _importance_one(job: tuple[str, str, int, int]) -> dict:
 def _verdict_lines(rows: list[dict], how: str) -> list[str]:
     names = rows[0]["names"]
     pits = {n: np.array([r[f"pit_{how}"][j] for r in rows]) for j, n in enumerate(names)}
-    ratios = {
-        n: variance_ratio(
-            np.array([r[f"mean_{how}"][j] for r in rows]),
-            np.array([r[f"sd_{how}"][j] for r in rows]),
-            np.array([r["truth"][j] for r in rows]),
-        )  # fmt: skip
-        for j, n in enumerate(names)
-        if n.rsplit(".", 1)[-1] in ("x", "y")
-    }
+    ratios = position_variance_ratios(names, [r[f"mean_{how}"] for r in rows],
+                                      [r[f"sd_{how}"] for r in rows],
+                                      [r["truth"] for r in rows])  # fmt: skip
     v = sbc_verdict(pits, ratios)
     out = [coverage_line(f"{n} {how.upper()}", u) for n, u in pits.items()]
     out.append(f"{how.upper()} mean coverage over parameters: " + ", ".join(
@@ -366,9 +370,7 @@ def importance(run_path: str, out_dir: str, draws: int, save: str | None) -> Non
     """Each finished fit of a calibration run re-weighted to its exact posterior by importance
     sampling from a widened proposal built from the fit (:func:`importance_reference`); the SBC
     of the fits and of the re-weighted posteriors side by side, and per parameter σ(fit)/σ(IS)."""
-    run = load_run(run_path)
-    done = set(RunStore(Path(out_dir)).done_keys())
-    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    reals = finished_realisations(run_path, out_dir)
     with ProcessPoolExecutor(2) as ex:
         rows = list(ex.map(_importance_one, [(run_path, out_dir, k, draws) for k in reals]))
     names = rows[0]["names"]
@@ -443,8 +445,7 @@ def _wilks_one(job: tuple[str, int, bool]) -> float:
 def _missed_one(job: tuple[str, str, int]) -> dict:
     pin_threads()
     run_path, out_dir, k = job
-    space, like, truth, key = task_problem(load_run(run_path), k)
-    res = load_result(RunStore(Path(out_dir)).result_path(key))
+    space, like, truth, res = fit_problem(run_path, out_dir, k)
     best, at = local_max(space, like, truth)
     logl = res.samples["logl"]
     return {
@@ -459,9 +460,7 @@ def missed(run_path: str, out_dir: str) -> None:
     locally from the truth against the largest ln L the sampler found. A sampler that explores
     its posterior has met a point as good as any near the truth (its live set ends at the
     maximum); a gap > 1 is a region of the posterior the fit has no sample of."""
-    run = load_run(run_path)
-    done = set(RunStore(Path(out_dir)).done_keys())
-    reals = [t.realisation for t in make_tasks(run) if t.key in done]
+    reals = finished_realisations(run_path, out_dir)
     with ProcessPoolExecutor(2) as ex:
         rows = list(ex.map(_missed_one, [(run_path, out_dir, k) for k in reals]))
     gap = np.array([r["gap"] for r in rows])

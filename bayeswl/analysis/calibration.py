@@ -94,6 +94,20 @@ def variance_ratio(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> di
     return {"ratio": float(r), "error": float(math.sqrt(max(var, 0.0))), "n": n}
 
 
+def position_variance_ratios(
+    names: list[str], means: np.ndarray, sds: np.ndarray, truths: np.ndarray
+) -> dict[str, dict]:
+    """:func:`variance_ratio` of every position parameter (``<halo>.x``, ``<halo>.y``), the ones
+    :func:`sbc_verdict` holds to its band; ``means``, ``sds``, ``truths`` are (fits, D) in the
+    order of ``names``."""
+    means, sds, truths = (np.asarray(a, float) for a in (means, sds, truths))
+    return {
+        n: variance_ratio(means[:, j], sds[:, j], truths[:, j])
+        for j, n in enumerate(names)
+        if n.rsplit(".", 1)[-1] in ("x", "y")
+    }
+
+
 def sbc_verdict(pits: dict[str, np.ndarray], ratios: dict[str, dict]) -> dict:
     """Whether a calibration run passes: every coverage at :data:`LEVELS` within
     :data:`PULL_LIMIT` binomial σ; the mean over parameters of the 68% and of the 95% coverage

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..estimators import weighted_mean_std
+from ..estimators import systematic_indices, weighted_mean_std
 from .modes import count_modes
 
 
@@ -85,12 +85,6 @@ class ImportanceReference:
         return np.exp(self.log_weights)
 
 
-def _systematic_resample(w: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
-    edges = np.cumsum(w)
-    edges[-1] = 1.0
-    return np.searchsorted(edges, (rng.random() + np.arange(m)) / m)
-
-
 def importance_reference(
     log_target,
     u: np.ndarray,
@@ -123,7 +117,7 @@ def importance_reference(
     u = np.asarray(u, float)
     w = np.asarray(weights, float) / np.sum(weights)
     n, d = u.shape
-    centres = u[_systematic_resample(w, n_centres, rng)]
+    centres = u[systematic_indices(w, n_centres, rng)]
     mean = w @ u
     cov = (u - mean).T @ ((u - mean) * w[:, None])
     h2 = widen**2 * effective_size(w) ** (-2.0 / (d + 4))

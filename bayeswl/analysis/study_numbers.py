@@ -18,7 +18,7 @@ from ..estimators import ESTIMATORS
 from ..profiles import get_profile
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
-from .calibration import coverage, pit, sbc_summary, sbc_verdict, variance_ratio
+from .calibration import coverage, pit, position_variance_ratios, sbc_summary, sbc_verdict
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
 from .offsets import DIRECTIONS, posterior_offsets
@@ -244,14 +244,11 @@ def _sbc(rows) -> dict:
     """
     names = list(rows[0]["pit"]) if rows else []
     pits = {n: np.array([r["pit"].get(n, math.nan) for r in rows]) for n in names}
-    ratios = {
-        n: variance_ratio(
-            [r["moments"][n][0] for r in rows], [r["moments"][n][1] for r in rows],
-            [r["truth_vector"][n] for r in rows],
-        )
-        for n in names
-        if n.split(".")[-1] in ("x", "y")
-    }  # fmt: skip
+    ratios = position_variance_ratios(
+        names, [[r["moments"][n][0] for n in names] for r in rows],
+        [[r["moments"][n][1] for n in names] for r in rows],
+        [[r["truth_vector"][n] for n in names] for r in rows],
+    )  # fmt: skip
     return {
         "prior_draws": bool(rows) and all(r["calibration_run"] for r in rows),
         "parameters": {n: sbc_summary(u) for n, u in pits.items()},
