@@ -221,6 +221,9 @@ class RedshiftSpec(_Strict):
     kind: Literal["fixed", "smail"] = "fixed"
     z: Float = Field(1.0, gt=0)
     z_med: Float = Field(1.0, gt=0)
+    #: photometric redshifts: the catalogue's z is z_true + N(0, photo_z_error (1 + z_true))
+    #: (z_true kept beside it); 0: z is the true redshift
+    photo_z_error: Float = Field(0.0, ge=0, lt=1)
 
 
 class GalaxySpec(_Strict):
@@ -229,6 +232,9 @@ class GalaxySpec(_Strict):
     poisson: bool = False
     sigma_int: Float = Field(0.3, ge=0, lt=1)
     redshift: RedshiftSpec = RedshiftSpec()
+    #: the shape convention of the catalogue: intrinsic shapes drawn with sigma_int per
+    #: component in it, bias and noise added in it (chi; or epsilon, as KiDS and DES measure)
+    ellipticity: Literal["chi", "epsilon"] = "chi"
 
     @field_validator("field_size", mode="before")
     @classmethod
@@ -267,6 +273,21 @@ class ContaminantSpec(_Strict):
         return self
 
 
+class SurveySpec(_Strict):
+    """A field written as a survey publishes it (:mod:`bayeswl.realdata.survey_format`): RA/Dec
+    about ``centre`` [deg], shapes in the field's convention carrying ``E_i = (1 + m) R_ii e_i +
+    c_i`` (R_ii per galaxy ~ N(response, response_scatter), c_i ~ N(c_mean_i, c_scatter)) and
+    weights 1/((1 + m) R̄)²(σ_n² + σ_int²) (lensfit's form), with the column map that undoes it.
+    A run whose field has one fits each catalogue as read back through that column map."""
+
+    m: Float = Field(0.0, gt=-1, lt=1)
+    response: Float = Field(1.0, gt=0, le=10)
+    response_scatter: Float = Field(0.0, ge=0, le=1)
+    c_mean: tuple[Float, Float] = (0.0, 0.0)
+    c_scatter: Float = Field(0.0, ge=0, lt=1)
+    centre: tuple[Float, Float] = (150.1, 2.2)
+
+
 class HaloSpec(_Strict):
     """One simulated halo: a registered profile and a value for each of its parameters."""
 
@@ -284,6 +305,7 @@ class FieldConfig(_Strict):
     halos: tuple[HaloSpec, ...]
     galaxies: GalaxySpec
     contaminants: ContaminantSpec
+    survey: SurveySpec | None = None
     source: str = "<field>"
     raw: dict = Field(default_factory=dict, repr=False)
 
@@ -375,7 +397,8 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
 def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
     """Validate a field mapping (see ``runs/fields/baseline.yaml``)."""
     data = _require_mapping(data, source=source, key="")
-    allowed = {"name", "seed", "z_lens", "cosmology", "halos", "galaxies", "contaminants"}
+    allowed = {"name", "seed", "z_lens", "cosmology", "halos", "galaxies", "contaminants",
+               "survey"}  # fmt: skip
     for k in data:
         if k not in allowed:
             raise BayeswlInputError("unknown key", source=source, key=k)
@@ -409,6 +432,16 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
     contaminants = pydantic_validate(
         ContaminantSpec, data.get("contaminants"), source=source, prefix="contaminants"
     )
+    if galaxies.ellipticity == "epsilon" and contaminants.unmeasurable == "keep":
+        raise BayeswlInputError(
+            "an epsilon field drops unmeasurable galaxies (an ε with |ε| >= 1 is no shape)",
+            source=source,
+            key="contaminants.unmeasurable",
+            value="keep",
+        )
+    survey = None
+    if data.get("survey") is not None:
+        survey = pydantic_validate(SurveySpec, data["survey"], source=source, prefix="survey")
     if galaxies.redshift.kind == "fixed" and not galaxies.redshift.z > z_lens:
         raise BayeswlInputError(
             f"every source would lie in front of the lens (z_lens = {z_lens:g})",
@@ -424,6 +457,7 @@ def field_from_dict(data: dict, *, source: str = "<field>") -> FieldConfig:
         halos=halos,
         galaxies=galaxies,
         contaminants=contaminants,
+        survey=survey,
         source=source,
         raw=data,
     )
@@ -438,13 +472,29 @@ def load_field(path: str | Path) -> FieldConfig:
 # --------------------------------------------------------------------------------------------
 
 
+class NzSpec(_Strict):
+    """A source population n(z) a fit assumes (bayeswl.redshifts): the Smail form of the
+    simulator (median z_med) or flat."""
+
+    kind: Literal["smail", "flat"] = "smail"
+    z_med: Float = Field(1.0, gt=0, lt=6)
+
+
 class LikelihoodSpec(_Strict):
     #: "exact": the probability of the observed shapes (calibrated); "option7": Lenstool's
     #: source-plane χ², the paper's (its posteriors are too wide), see bayeswl.likelihood
     form: Literal["exact", "option7"] = "exact"
     sigma_int: Float = Field(0.3, gt=0, lt=1)
     sigma_shape: Float = Field(0.0, ge=0, lt=1)
-    z_source: Float | Literal["per_galaxy"] = 1.0
+    #: one z for every source; "per_galaxy": each galaxy's z; "photometric": each galaxy's
+    #: photo-z PDF (a z_pdf column, or z with z_err or photo_z_error, times n_z);
+    #: "population": no per-galaxy z, every galaxy drawn from n_z (bayeswl.redshifts)
+    z_source: Float | Literal["per_galaxy", "photometric", "population"] = 1.0
+    n_z: NzSpec | None = None
+    #: σ_z / (1 + z) of photometric redshifts, where the catalogue has no z_err column
+    photo_z_error: Float = Field(0.0, ge=0, lt=1)
+    #: Gauss nodes in β per galaxy of a marginalised redshift (photometric, population)
+    z_nodes: Int = Field(3, ge=1, le=16)
     exclude_members: bool = False
     #: galaxies inside any of these regions are left out: ``circle(x, y, r_min)`` (the strong-
     #: lensing core about an X-ray peak or a BCG) or ``polygon(x1, y1, ...)`` (a mask), arcsec
@@ -727,7 +777,13 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
         LikelihoodSpec, data.get("likelihood"), source=source, prefix="likelihood"
     )
     sampler = pydantic_validate(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
-    if likelihood.z_source != "per_galaxy" and not float(likelihood.z_source) > z_lens:
+    if likelihood.z_source == "population" and likelihood.n_z is None:
+        raise BayeswlInputError(
+            "z_source: population needs the population: likelihood.n_z: {kind: smail, z_med: ...}",
+            source=source,
+            key="likelihood.n_z",
+        )
+    if not isinstance(likelihood.z_source, str) and not float(likelihood.z_source) > z_lens:
         raise BayeswlInputError(
             f"sources must lie behind the lens (z_lens = {z_lens:g})",
             source=source,

@@ -256,13 +256,20 @@ def _checkpoint_key_available() -> bool:
 def fingerprint(model: ModelConfig, loglike, settings: SamplerSpec) -> dict[str, str]:
     """What a checkpoint belongs to: hashes of the model text and of the likelihood's data
     (positions, shapes, β, σ after every selection), the sampler settings, the version."""
-    arrays = [np.ascontiguousarray(np.broadcast_to(a, loglike.x.shape), dtype=float)
-              for a in (loglike.x, loglike.y, loglike.e.real, loglike.e.imag, loglike.beta,
-                        loglike.sigma, loglike.sigma_noise)]  # fmt: skip
+
+    def flat(a) -> np.ndarray:  # per galaxy, or (N, K) β nodes and weights as they are
+        a = np.asarray(a, dtype=float)
+        return np.ascontiguousarray(a if a.ndim > 1 else np.broadcast_to(a, loglike.x.shape))
+
+    arrays = [flat(a) for a in (loglike.x, loglike.y, loglike.e.real, loglike.e.imag,
+                                loglike.beta, loglike.sigma, loglike.sigma_noise)]  # fmt: skip
+    if loglike.beta_weights is not None:
+        arrays.append(flat(loglike.beta_weights))
+    tags = [str(loglike.form)] + ([loglike.ellipticity] if loglike.ellipticity != "chi" else [])
     sampler = settings.model_dump(exclude={"checkpoint_every"})
     return {
         "model_sha256": sha256_of(model.text),
-        "data_sha256": sha256_of(*(a.tobytes() for a in arrays), str(loglike.form)),
+        "data_sha256": sha256_of(*(a.tobytes() for a in arrays), *tags),
         "sampler": json.dumps(sampler, sort_keys=True),
         "bayeswl_version": __version__,
     }

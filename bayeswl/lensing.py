@@ -170,6 +170,28 @@ def chi_to_epsilon(chi: np.ndarray) -> np.ndarray:
     return chi / (1.0 + np.sqrt(1.0 - np.abs(chi) ** 2))
 
 
+def lens_epsilon(eps_source: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Image-plane ε-type ellipticity of a source of ε ellipticity ``eps_source`` under the
+    reduced shear ``g`` (Seitz & Schneider 1997): the Möbius map (ε_s + g)/(1 + g*ε_s) for
+    |g| < 1, (1 + g ε_s*)/(ε_s* + g*) for |g| > 1. The same map as :func:`lens_shape` in χ,
+    written independently (tests compare the two)."""
+    eps, g = np.asarray(eps_source, dtype=complex), np.asarray(g, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weak = (eps + g) / (1.0 + np.conj(g) * eps)
+        strong = (1.0 + g * np.conj(eps)) / (np.conj(eps) + np.conj(g))
+    return np.where(np.abs(g) < 1.0, weak, strong)
+
+
+def delens_epsilon(eps_image: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Exact inverse of :func:`lens_epsilon`: (ε − g)/(1 − g*ε) for |g| < 1,
+    (1 − g ε*)/(ε* − g*) for |g| > 1."""
+    eps, g = np.asarray(eps_image, dtype=complex), np.asarray(g, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weak = (eps - g) / (1.0 - np.conj(g) * eps)
+        strong = (1.0 - g * np.conj(eps)) / (np.conj(eps) - np.conj(g))
+    return np.where(np.abs(g) < 1.0, weak, strong)
+
+
 def tangential_cross(
     gamma: np.ndarray, x: np.ndarray, y: np.ndarray, x0: float = 0.0, y0: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:

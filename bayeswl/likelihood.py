@@ -29,11 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import noise
+from . import epsilon_density, noise
 from ._numba import HAVE_NUMBA, njit
 from .catalogue import DroppedRowsWarning
 from .errors import BayeswlInputError
 from .lensing import (
+    chi_to_epsilon,
     delens_log_jacobian,
     jacobian_b2,
     jacobian_numerator,
@@ -103,7 +104,10 @@ class ShearLikelihood:
     ``sigma`` is the source-plane σ per component (option 7: σ_int and any noise in
     quadrature, as Lenstool; exact: σ_int). ``sigma_noise`` is the image-plane measurement
     noise σ_n per component (scalar or (N,)): the exact form convolves with it
-    (:mod:`bayeswl.noise`) wherever it is > 0; option 7 ignores it.
+    (:mod:`bayeswl.noise`) wherever it is > 0; option 7 ignores it. ``ellipticity`` is the
+    convention of the catalogue's shapes and of σ and σ_n: ``"chi"``, or ``"epsilon"`` (the
+    exact form only: ``e`` still holds the χ of the observed shapes, the density is that of the
+    observed ε, with the intrinsic Gaussian and the noise in ε, :mod:`bayeswl.epsilon_density`).
     """
 
     space: ModelSpace
@@ -114,6 +118,10 @@ class ShearLikelihood:
     sigma: np.ndarray | float  # per component, scalar or per galaxy (N,)
     form: str | None = None
     sigma_noise: np.ndarray | float = 0.0
+    ellipticity: str = "chi"
+    #: (N, K) weights of K β nodes per galaxy (``beta`` then (N, K)): each galaxy's density is
+    #: the mixture Σ_k w_ik p(e_i | β_ik), its redshift marginalised (bayeswl.redshifts)
+    beta_weights: np.ndarray | None = None
     log_norm: float = field(init=False)
 
     def __post_init__(self):
@@ -130,12 +138,30 @@ class ShearLikelihood:
         self._e1 = np.ascontiguousarray(self.e.real)
         self._e2 = np.ascontiguousarray(self.e.imag)
         self._root = np.sqrt(np.maximum(1.0 - np.abs(self.e) ** 2, 0.0))
-        self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
+        self._ec = self.e
+        if self.beta_weights is None:
+            self._beta = np.broadcast_to(np.asarray(self.beta, dtype=float), self.x.shape).copy()
+            self._beta_mean = self.beta
         sig = np.broadcast_to(np.asarray(self.sigma, dtype=float), self.x.shape)
         self._inv_s2 = 1.0 / sig**2
         sn = np.broadcast_to(np.asarray(self.sigma_noise, dtype=float), self.x.shape)
         self.noisy = self.form == "exact" and bool(np.any(sn > 0))
-        if self.noisy:
+        self.epsilon = self.ellipticity == "epsilon"
+        if self.epsilon:
+            if self.form != "exact" or np.ndim(self.sigma) != 0:
+                raise BayeswlInputError(
+                    "an epsilon-type catalogue is fitted with the exact form and one sigma_int "
+                    "(option 7 is Lenstool's chi likelihood)",
+                    source=self.space.config.source,
+                    key="likelihood.form",
+                    value=f"{self.form}, sigma of shape {np.shape(self.sigma)}",
+                )
+            eps = chi_to_epsilon(self.e)
+            self._e1, self._e2 = np.ascontiguousarray(eps.real), np.ascontiguousarray(eps.imag)
+            self._eps = eps
+            self._sn = np.ascontiguousarray(sn)
+            self.log_norm = 0.0  # every galaxy's density is whole (its constants included)
+        elif self.noisy:
             if np.ndim(self.sigma) != 0:
                 raise BayeswlInputError(
                     "the noise-convolved exact form takes one sigma_int, not per-galaxy sigma",
@@ -149,44 +175,100 @@ class ShearLikelihood:
             self.log_norm = -self.x.size * (math.log(2.0 * math.pi * si * si) + self._log_trunc)
         else:
             self.log_norm = log_normalisation(self.sigma, self.e, self.form)
-        self._step = chunk_size(self.x.size)
+        self._gal = None
+        if self.beta_weights is not None:
+            self._expand_to_nodes()
+        self._step = chunk_size(self._e1.size)
+
+    def _expand_to_nodes(self) -> None:
+        """Every per-galaxy array becomes one entry per (galaxy, β node); the constants of
+        ``log_norm`` are per galaxy (the mixture's weights sum to 1)."""
+        nodes = np.asarray(self.beta, dtype=float)
+        w = np.asarray(self.beta_weights, dtype=float)
+        if nodes.shape != w.shape or nodes.shape[:1] != self.x.shape:
+            raise ValueError(f"beta {nodes.shape} and beta_weights {w.shape} must be (N, K)")
+        gal = np.repeat(np.arange(self.x.size), nodes.shape[1])
+        with np.errstate(divide="ignore"):
+            self._logw = np.log(w / np.sum(w, axis=1, keepdims=True))
+        self._beta = np.ascontiguousarray(nodes.ravel())
+        self._beta_mean = np.sum(w * nodes, axis=1) / np.sum(w, axis=1)
+        for name in ("_e1", "_e2", "_root", "_inv_s2", "_sn", "_eps", "_ec"):
+            if hasattr(self, name):
+                setattr(self, name, np.ascontiguousarray(getattr(self, name)[gal]))
+        self._gal = gal
+
+    def _mixture_sum(self, terms: np.ndarray) -> np.ndarray:
+        """Σ_i ln Σ_k w_ik e^{terms_ik}, (K_points,), of per-entry terms (K_points, N·K)."""
+        t = terms.reshape(terms.shape[0], *self._logw.shape) + self._logw[None]
+        t = np.where(np.isfinite(t), t, -np.inf)
+        top = np.max(t, axis=2, keepdims=True)
+        safe = np.where(np.isfinite(top), top, 0.0)
+        with np.errstate(divide="ignore"):
+            lse = np.log(np.sum(np.exp(t - safe), axis=2)) + safe[..., 0]
+        return np.sum(lse, axis=1)
 
     @property
     def n_components(self) -> int:
         return 2 * self.e.size
 
-    def shape_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-        """Σ_i of the point-dependent terms of ln L, (K,), for total κ and γ (K, N) (β in)."""
+    def galaxy_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """The point-dependent terms of each galaxy's ln p, (K, N), for total κ and γ (K, N)
+        (β in); ln L = Σ_i of them + ``log_norm``."""
         om = 1.0 - kappa
+        if self.epsilon:  # every galaxy's density is whole
+            return epsilon_density.log_density(self._eps, gamma, om, float(self.sigma), self._sn)
         if self.noisy:  # log_norm holds the constants of every galaxy's density
-            sigma_int = float(self.sigma)
-            dens = noise.log_density(self.e, gamma, om, sigma_int, self._sn)
-            return np.sum(dens, axis=1) - self.log_norm
+            dens = noise.log_density(self._ec, gamma, om, float(self.sigma), self._sn)
+            return dens - self.log_norm / self.x.size
         g1, g2 = gamma.real, gamma.imag
         n1, n2, den = transform_components(self._e1, self._e2, g1, g2, om, -1.0)
         s1, s2 = n1 / den, n2 / den
-        chi_s2 = s1 * s1 + s2 * s2
-        out = -0.5 * np.sum(chi_s2 * self._inv_s2, axis=1)
+        out = -0.5 * (s1 * s1 + s2 * s2) * self._inv_s2
         if self.form == "exact":
             with np.errstate(divide="ignore", invalid="ignore"):
-                lj = delens_log_jacobian(self._e1, self._e2, self._root, g1, g2, om, den)
-            out += np.sum(lj, axis=1)
+                out = out + delens_log_jacobian(self._e1, self._e2, self._root, g1, g2, om, den)
         return out
+
+    def shape_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """Σ_i of the point-dependent terms of ln L, (K,), for total κ and γ (K, N) (β in)."""
+        return np.sum(self.galaxy_terms(kappa, gamma), axis=1)
+
+    def redshift_marginal(self, theta: np.ndarray, z_grid: np.ndarray, pdf: np.ndarray):
+        """ln L at points θ (K, D) with each galaxy's redshift marginalised over its PDF on the
+        whole grid (``pdf`` (N, M) on ``z_grid``, trapezoidal weights, M nodes per galaxy):
+        the reference for the few Gauss nodes a fit uses (bayeswl.redshifts)."""
+        from dataclasses import replace
+
+        w = pdf * np.gradient(z_grid)[None, :]
+        nodes = np.broadcast_to(self.space.geometry.beta(z_grid), w.shape)
+        return replace(self, beta=nodes, beta_weights=w).batch(theta)
 
     def no_lens_logl(self) -> float:
         """ln L of the same galaxies with no lens (κ = γ = 0 everywhere): the no-lens model has
         no parameters, so this is its evidence ln Z exactly (same form, σ, noise, selection)."""
-        zero = np.zeros((1, self.x.size))
+        zero = np.zeros((1, self._e1.size))  # one entry per galaxy, or per (galaxy, β node)
         with np.errstate(all="ignore"):
-            return float(self.shape_terms(zero, zero.astype(complex))[0]
-                         + self.log_norm)  # fmt: skip
+            terms = self.galaxy_terms(zero, zero.astype(complex))
+            total = np.sum(terms, axis=1) if self._gal is None else self._mixture_sum(terms)
+            return float(total[0] + self.log_norm)
+
+    def lensing(self, t: np.ndarray, values: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """κ and γ, (K, N), of the model at K points (K, D) for the galaxies used, as the
+        likelihood sees them (β applied: a galaxy's ⟨β⟩ where its redshift is marginalised;
+        numpy)."""
+        return total_kappa_gamma(self.space.halos(t, values=values), self.x, self.y,
+                                 self._beta_mean, self.space.geometry)  # fmt: skip
 
     def _chunk(self, t: np.ndarray, vals: dict[str, np.ndarray]) -> np.ndarray:
         with np.errstate(all="ignore"):  # non-finite values become -inf in batch()
-            kappa, gamma = total_kappa_gamma(
-                self.space.halos(t, values=vals), self.x, self.y, self.beta, self.space.geometry
-            )
-            return self.shape_terms(kappa, gamma) + self.log_norm
+            if self._gal is None:
+                kappa, gamma = self.lensing(t, vals)
+                return self.shape_terms(kappa, gamma) + self.log_norm
+            kappa, gamma = total_kappa_gamma(self.space.halos(t, values=vals), self.x, self.y,
+                                             1.0, self.space.geometry)  # fmt: skip
+            terms = self.galaxy_terms(kappa[:, self._gal] * self._beta,
+                                      gamma[:, self._gal] * self._beta)  # fmt: skip
+            return self._mixture_sum(terms) + self.log_norm
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :func:`chunk_size` points."""
@@ -452,6 +534,119 @@ def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, 
         out[k] = val if math.isfinite(val) else -math.inf
 
 
+_EPS_GH_T = np.concatenate(epsilon_density.GH_NODES)
+_EPS_GH_LOGW = np.concatenate(epsilon_density.GH_LOGW)
+_EPS_GH_START = np.array([0, *np.cumsum(epsilon_density.ORDERS)[:-1]], dtype=np.int64)
+_EPS_GH_N = np.array(epsilon_density.ORDERS, dtype=np.int64)
+
+
+@njit(inline=True)
+def _epsilon_rule(e1, e2, g1, g2, a, mu1, mu2, v, sigma_int2, sigma_n2, code):
+    start = _EPS_GH_START[code - 1]
+    stop = start + _EPS_GH_N[code - 1]
+    sv = math.sqrt(2.0 * v)
+    inv_si = 0.5 / sigma_int2
+    inv_sn = 0.5 / sigma_n2
+    top, acc = -math.inf, 0.0
+    for p in range(start, stop):
+        for q in range(start, stop):
+            val = _EPS_GH_LOGW[p] + _EPS_GH_LOGW[q] + epsilon_density.node_log_integrand(
+                _EPS_GH_T[p], _EPS_GH_T[q], e1, e2, g1, g2, a, mu1, mu2, sv, inv_si, inv_sn
+            )  # fmt: skip
+            top, acc = _online_lse(top, acc, val)
+    return _lse_value(top, acc) + epsilon_density.quadrature_constant(v, sigma_int2, sigma_n2)
+
+
+@njit(inline=True)
+def _epsilon_galaxy(e1, e2, b, kappa, g1, g2, sn, sigma_int2):
+    """One galaxy's ln p of its ε shape: the closed form or Gauss–Hermite as
+    :func:`bayeswl.epsilon_density.method` says."""
+    a = 1.0 - b * kappa
+    gg1 = b * g1
+    gg2 = b * g2
+    sn2 = sn * sn
+    code = epsilon_density.method(gg1, gg2, a, sn)
+    if code == 0:
+        return epsilon_density.closed_form(e1, e2, gg1, gg2, a, sigma_int2, sn2)
+    mu1, mu2, v = epsilon_density.proposal(e1, e2, gg1, gg2, a, sigma_int2, sn2)
+    val = _epsilon_rule(e1, e2, gg1, gg2, a, mu1, mu2, v, sigma_int2, sn2, code)
+    if val == -math.inf:  # every node outside the unit disk: the source prior as proposal
+        val = _epsilon_rule(e1, e2, gg1, gg2, a, 0.0, 0.0, sigma_int2, sigma_int2, sn2, code)
+    return val
+
+
+@njit(fast=True)
+def shape_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, out):
+    """The exact form for ε shapes (``e1``, ``e2`` the observed ε, ``sn`` σ_n per galaxy in ε)
+    at the K points of κ, γ (K, N): Σ_i ln p_i of :func:`bayeswl.epsilon_density.log_density`,
+    the closed form or Gauss–Hermite per galaxy as its ``method`` says."""
+    for k in range(kappa.shape[0]):
+        tot = 0.0
+        for i in range(e1.size):
+            tot += _epsilon_galaxy(
+                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+            )
+        out[k] = tot if math.isfinite(tot) else -math.inf
+
+
+def _make_galaxy_kernel(exact: bool):
+    """Per-entry terms of :meth:`ShearLikelihood.galaxy_terms` (χ, no noise), compiled:
+    out[k, i] for point k and entry i (a closure constant as :func:`_make_shape_kernel`)."""
+
+    def galaxy_loglike(kappa, g1, g2, e1, e2, root, beta, inv_s2, out):
+        for k in range(kappa.shape[0]):
+            for i in range(e1.size):
+                b = beta[i]
+                om = 1.0 - b * kappa[k, i]
+                gg1 = b * g1[k, i]
+                gg2 = b * g2[k, i]
+                n1, n2, den = _delens_c(e1[i], e2[i], gg1, gg2, om, -1.0)
+                val = -0.5 * inv_s2[i] * ((n1 * n1 + n2 * n2) / (den * den))
+                if exact:
+                    num, den4 = _jacobian_parts(e1[i], e2[i], root[i], gg1, gg2, om, den)
+                    val = val + math.log(num) - math.log(den4) if num > 0.0 else -math.inf
+                out[k, i] = val
+
+    return galaxy_loglike
+
+
+galaxy_loglike_option7 = njit(_make_galaxy_kernel(False), fast=True)
+galaxy_loglike_exact = njit(_make_galaxy_kernel(True), fast=True)
+
+
+@njit(fast=True)
+def galaxy_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, out):
+    """Per-entry terms of the noise-convolved χ density (those of :func:`shape_loglike_noisy`,
+    galaxy by galaxy)."""
+    const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
+    trig = np.empty((2, noise.EDGE_ORDER_PHI))
+    for k in range(kappa.shape[0]):
+        for i in range(e1.size):
+            ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+            )  # fmt: skip
+            if closed:
+                out[k, i] = 0.5 * math.log(ratio) + add
+            else:
+                which = noise.method(
+                    (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
+                    s1 * s1 + s2 * s2,
+                )  # fmt: skip
+                out[k, i] = _quadrature_log_density(
+                    e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which, trig
+                ) - const  # fmt: skip
+
+
+@njit(fast=True)
+def galaxy_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, out):
+    """Per-entry ln p of ε shapes (those of :func:`shape_loglike_epsilon`, galaxy by galaxy)."""
+    for k in range(kappa.shape[0]):
+        for i in range(e1.size):
+            out[k, i] = _epsilon_galaxy(
+                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+            )
+
+
 @dataclass
 class CompiledLikelihood(ShearLikelihood):
     """The same ln L, with each profile's compiled kernel and a compiled shape reduction."""
@@ -479,7 +674,15 @@ class CompiledLikelihood(ShearLikelihood):
             # the halo's parameters in its profile's order
             pp = t[:, cols] if cols is not None else np.column_stack([vals[k] for k in keys])
             kern(pp, consts, self.x, self.y, aux, kappa, g1, g2)
+        if self._gal is not None:
+            return self._mixture_chunk(kappa, g1, g2)
         out = np.empty(t.shape[0])
+        if self.epsilon:
+            shape_loglike_epsilon(
+                kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
+                float(self.sigma) ** 2, out,
+            )  # fmt: skip
+            return out
         if self.noisy:
             shape_loglike_noisy(
                 kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
@@ -491,6 +694,24 @@ class CompiledLikelihood(ShearLikelihood):
             self.log_norm, out,
         )  # fmt: skip
         return out
+
+    def _mixture_chunk(self, kappa, g1, g2) -> np.ndarray:
+        """ln L of a chunk whose galaxies' redshifts are marginalised over β nodes: κ, γ at
+        β = 1 (K, N) spread to the (galaxy, node) entries, each entry's terms by a compiled
+        per-entry kernel, the mixture over nodes in numpy."""
+        gal = self._gal
+        kappa, g1, g2 = kappa[:, gal], g1[:, gal], g2[:, gal]
+        terms = np.empty(kappa.shape)
+        if self.epsilon:
+            galaxy_loglike_epsilon(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
+                                   float(self.sigma) ** 2, terms)  # fmt: skip
+        elif self.noisy:
+            galaxy_loglike_noisy(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
+                                 float(self.sigma) ** 2, self._log_trunc, terms)  # fmt: skip
+        else:
+            kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
+            kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
+        return self._mixture_sum(terms) + self.log_norm
 
 
 def compiled_available(space: ModelSpace) -> bool:
@@ -528,12 +749,15 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
                 key="likelihood.exclude_regions",
                 value=", ".join(spec.exclude_regions),
             )
-    if spec.z_source == "per_galaxy" and "z" in table.colnames:
+    uses_z = spec.z_source == "per_galaxy" or (
+        spec.z_source == "photometric" and "z_pdf" not in table.colnames
+    )
+    if uses_z and "z" in table.colnames:
         no_z = ~np.isfinite(np.asarray(table["z"], dtype=float)) & use
         if no_z.any():
             warnings.warn(
                 f"{source}: {int(no_z.sum())} of {int(use.sum())} galaxies without a usable z "
-                "left out (likelihood.z_source: per_galaxy)",
+                f"left out (likelihood.z_source: {spec.z_source})",
                 DroppedRowsWarning,
                 stacklevel=2,
             )
@@ -543,25 +767,10 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
     x = np.ascontiguousarray(np.asarray(table["x"], dtype=float)[use])
     y = np.ascontiguousarray(np.asarray(table["y"], dtype=float)[use])
     e = (np.asarray(table["e1"], dtype=float) + 1j * np.asarray(table["e2"], dtype=float))[use]
-    if spec.z_source == "per_galaxy":
-        if "z" not in table.colnames:
-            raise BayeswlInputError(
-                "per-galaxy redshifts asked for but the catalogue has no z",
-                source=source,
-                key="likelihood.z_source",
-                value="per_galaxy",
-            )
-        beta = space.geometry.beta(np.asarray(table["z"], dtype=float)[use])
-        if not np.any(beta > 0):
-            raise BayeswlInputError(
-                f"no galaxy lies behind the lens (z_lens = {space.config.z_lens:g})",
-                source=source,
-                key="z",
-            )
-    else:
-        beta = float(space.geometry.beta(float(spec.z_source)))
+    beta, beta_weights = source_lensing(spec, table, use, space.geometry, source=source)
+    ellipticity = catalogue_ellipticity(table, source=source)
     sigma, noise_sigma = shape_errors(spec, table, use, source=source)
-    if spec.form == "exact":
+    if spec.form == "exact" and ellipticity == "chi":
         out = (np.abs(e) >= 1.0) & (np.broadcast_to(noise_sigma, e.shape) == 0)
         if out.any():
             i = int(np.flatnonzero(out)[0])
@@ -574,16 +783,103 @@ def build_likelihood(space: ModelSpace, table, *, source: str = "<catalogue>") -
                 value=f"{e[i].real:.4g}, {e[i].imag:.4g}",
             )
     cls = CompiledLikelihood if compiled_available(space) else ShearLikelihood
-    return cls(space, x, y, e, beta, sigma, None, noise_sigma)
+    return cls(space, x, y, e, beta, sigma, None, noise_sigma, ellipticity, beta_weights)
+
+
+def source_lensing(spec, table, use: np.ndarray, geometry, *, source: str):
+    """(β, node weights) of the galaxies a fit uses, for ``likelihood.z_source``: one z (a
+    float β, None); ``per_galaxy`` β(z_i), None; ``photometric`` ``z_nodes`` Gauss nodes in β
+    (N, K) of each galaxy's PDF and their weights; ``population`` those of n(z) for every
+    galaxy (:mod:`bayeswl.redshifts`)."""
+    from . import redshifts
+    from .config import NzSpec
+
+    mode = spec.z_source
+    if not isinstance(mode, str):
+        return float(geometry.beta(float(mode))), None
+    n = int(use.sum())
+    if mode == "population":
+        zg = redshifts.grid()
+        nz = redshifts.population_density(zg, spec.n_z.kind, spec.n_z.z_med)[None, :]
+        nodes, w = redshifts.beta_nodes(geometry, zg, nz, spec.z_nodes)
+        shape = (n, spec.z_nodes)
+        return np.broadcast_to(nodes, shape).copy(), np.broadcast_to(w, shape).copy()
+    if mode == "photometric" and "z_pdf" in table.colnames:
+        zg = np.asarray(table.meta.get("z_pdf_grid", []), dtype=float)
+        pdf = np.asarray(table["z_pdf"], dtype=float)[use]
+        if pdf.ndim != 2 or zg.shape != pdf.shape[1:] or not np.all(np.diff(zg) > 0):
+            raise BayeswlInputError(
+                "a z_pdf column needs meta z_pdf_grid: increasing redshifts, one per PDF entry",
+                source=source, key="meta.z_pdf_grid", value=f"{zg.size} values for {pdf.shape}",
+            )  # fmt: skip
+        if not (np.all(np.isfinite(pdf)) and np.all(pdf >= 0)
+                and np.all(np.trapezoid(pdf, zg, axis=1) > 0)):  # fmt: skip
+            raise BayeswlInputError("photo-z PDFs must be finite, >= 0 and not all 0",
+                                    source=source, key="z_pdf")  # fmt: skip
+        nodes, w = redshifts.beta_nodes(geometry, zg, pdf, spec.z_nodes)
+        return _behind(nodes, geometry, source), w
+    if "z" not in table.colnames:
+        raise BayeswlInputError(
+            "per-galaxy redshifts asked for but the catalogue has no z",
+            source=source,
+            key="likelihood.z_source",
+            value=mode,
+        )
+    z = np.asarray(table["z"], dtype=float)[use]
+    if mode == "per_galaxy":
+        return _behind(geometry.beta(z), geometry, source), None
+    sigma = None
+    if "z_err" in table.colnames:
+        sigma = np.asarray(table["z_err"], dtype=float)[use]
+        bad = ~(np.isfinite(sigma) & (sigma > 0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise BayeswlInputError(f"{int(bad.sum())} photo-z errors not finite and > 0 "
+                                    f"(first: row {i})", source=source, key="z_err",
+                                    value=float(sigma[i]))  # fmt: skip
+    elif not spec.photo_z_error > 0:
+        raise BayeswlInputError(
+            "photometric redshifts need their errors: a z_err column, or photo_z_error",
+            source=source,
+            key="likelihood.photo_z_error",
+            value=spec.photo_z_error,
+        )
+    zg = redshifts.grid()
+    nz = spec.n_z or NzSpec(kind="flat")
+    prior = redshifts.population_density(zg, nz.kind, nz.z_med)
+    pdf = redshifts.galaxy_pdfs(zg, z, sigma, spec.photo_z_error, prior)
+    nodes, w = redshifts.beta_nodes(geometry, zg, pdf, spec.z_nodes)
+    return _behind(nodes, geometry, source), w
+
+
+def _behind(beta: np.ndarray, geometry, source: str) -> np.ndarray:
+    if not np.any(beta > 0):
+        raise BayeswlInputError(
+            f"no galaxy lies behind the lens (z_lens = {geometry.z_lens:g})", source=source, key="z"
+        )
+    return beta
+
+
+def catalogue_ellipticity(table, *, source: str) -> str:
+    """The shape convention of a catalogue (``meta["ellipticity"]``: ``"chi"``, the default, or
+    ``"epsilon"``): its e1, e2 are χ either way; its σ columns and a fit's σ_int are in this
+    convention."""
+    conv = table.meta.get("ellipticity", "chi")
+    if conv not in ("chi", "epsilon"):
+        raise BayeswlInputError("unknown shape convention; known: chi, epsilon", source=source,
+                                key="meta.ellipticity", value=str(conv))  # fmt: skip
+    return str(conv)
 
 
 def shape_errors(spec, table, use: np.ndarray, *, source: str):
     """(σ, σ_n) of :class:`ShearLikelihood` for a model's likelihood settings and a catalogue.
 
-    option 7: σ = √(σ_int² + σ_n²) in the source plane (Lenstool), σ_n unused. exact: σ =
-    σ_int, and σ_n the image-plane noise: the model's ``sigma_shape`` or, where the catalogue
-    has one (and ``use_shape_errors``), its per-galaxy ``sigma_e``. A ``sigma_total`` column is
-    a total source-plane σ in both forms (no convolution). Columns per component, χ units.
+    option 7: σ = √(σ_int² + σ_n²) in the source plane (Lenstool), σ_n unused; a
+    ``sigma_total`` column (from survey weights) is that σ. exact: σ = σ_int, and σ_n the
+    image-plane noise: the model's ``sigma_shape`` or, where the catalogue has one (and
+    ``use_shape_errors``), its per-galaxy ``sigma_e``, or from ``sigma_total`` the noise part
+    √(σ_total² − σ_int²) (:func:`noise_from_total`: weights w = 1/(σ_n² + σ_int²), as lensfit,
+    HSC and DES define them). Columns per component, in the catalogue's shape convention.
     """
     noise_sigma: np.ndarray | float = spec.sigma_shape
     sigma: np.ndarray | float = spec.sigma if spec.form == "option7" else spec.sigma_int
@@ -600,13 +896,34 @@ def shape_errors(spec, table, use: np.ndarray, *, source: str):
                 key=col,
                 value=float(s[i]),
             )
-        if col == "sigma_total":
+        if col == "sigma_total" and spec.form == "option7":
             sigma, noise_sigma = s, 0.0
+        elif col == "sigma_total":
+            noise_sigma = noise_from_total(s, spec.sigma_int, source=source)
         elif spec.form == "option7":
             sigma = np.hypot(spec.sigma_int, s)
         else:
             noise_sigma = s
     return sigma, noise_sigma
+
+
+#: σ_total below σ_int by less than this fraction is σ_int (rounding in 1/√w), silently
+TOTAL_TOLERANCE = 1e-9
+
+
+def noise_from_total(total: np.ndarray, sigma_int: float, *, source: str) -> np.ndarray:
+    """σ_n = √(σ_total² − σ_int²) per galaxy: the measurement-noise part of a total per-
+    component σ (a survey weight 1/σ_total²). A σ_total below σ_int (the weights were made with
+    a smaller σ_int than the fit's) is taken as no noise, with one warning line."""
+    low = total < sigma_int * (1.0 - TOTAL_TOLERANCE)
+    if low.any():
+        warnings.warn(
+            f"{source}: {int(low.sum())} of {total.size} galaxies have 1/sqrt(weight) below "
+            f"likelihood.sigma_int = {sigma_int:g} (smallest {float(total.min()):.4g}): taken as "
+            "no measurement noise; is sigma_int the one the survey's weights were made with?",
+            stacklevel=3,
+        )
+    return np.sqrt(np.maximum(total * total - sigma_int * sigma_int, 0.0))
 
 
 def shape_error_column(spec, table) -> str | None:

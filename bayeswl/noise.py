@@ -417,8 +417,8 @@ def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndar
     )
     shape = e.shape
     e, gamma = e.ravel(), gamma.ravel()
-    a = np.ascontiguousarray(a, dtype=float).ravel()
-    sn = np.ascontiguousarray(sn, dtype=float).ravel()
+    a = np.array(a, dtype=float).ravel()  # copies: broadcast views are read-only
+    sn = np.array(sn, dtype=float).ravel()
     e1, e2, g1, g2 = e.real.copy(), e.imag.copy(), gamma.real.copy(), gamma.imag.copy()
     si2, sn2 = sigma_int**2, sn * sn
     log_trunc = log_truncation(sigma_int)

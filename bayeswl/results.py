@@ -55,7 +55,8 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     (
         "shape_errors",
         "attr",
-        "per-galaxy shape errors used: sigma_total (replaces σ_int), "
+        "per-galaxy shape errors used: sigma_total (weights: σ_n = √(σ_total² − σ_int²), "
+        "option 7: replaces σ_int), "
         "sigma_e (measurement noise), or model (σ_int and sigma_shape only)",
     ),
     ("catalogue_data_sha256", "attr", "sha256 of the catalogue's x, y, e1, e2 (float64)"),

@@ -18,7 +18,6 @@ from .lensing import (
     delens_shape,
     reduced_shear,
     tangential_cross,
-    total_kappa_gamma,
 )
 
 #: a χ² to zero whose chance probability is below this (3σ) counts as a signal
@@ -87,10 +86,8 @@ def shear_profile(
 
 def model_lensing(loglike, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """κ and γ, (K, N), of the fit's model at K parameter points for the galaxies it used."""
-    space = loglike.space
     with np.errstate(all="ignore"):
-        kappa, gamma = total_kappa_gamma(space.halos(np.atleast_2d(points)), loglike.x,
-                                         loglike.y, loglike.beta, space.geometry)  # fmt: skip
+        kappa, gamma = loglike.lensing(np.atleast_2d(points))
     return np.atleast_2d(kappa), np.atleast_2d(gamma)
 
 
@@ -129,11 +126,19 @@ def shape_scatter(loglike, theta: np.ndarray | None = None) -> dict:
         with np.errstate(all="ignore"):
             src = delens_shape(e, gamma[0], 1.0 - kappa[0])
         e = np.where(np.isfinite(src), src, e)
+    convention = getattr(loglike, "ellipticity", "chi")
+    if convention == "epsilon":  # σ_int and σ_n are in ε: compare like with like
+        e = chi_to_epsilon(e)
     e = np.concatenate([e.real, e.imag])
     rms = 1.4826 * float(np.median(np.abs(e - np.median(e))))
     sig = np.broadcast_to(np.asarray(loglike.sigma, float), loglike.x.shape)
     sn = np.broadcast_to(np.asarray(loglike.sigma_noise, float), loglike.x.shape)
-    return {"observed": rms, "assumed": float(np.median(np.hypot(sig, sn)))}
+    return {"observed": rms, "assumed": float(np.median(np.hypot(sig, sn))),
+            "convention": convention}  # fmt: skip
+
+
+def _as(scatter: dict) -> str:
+    return "ε" if scatter.get("convention") == "epsilon" else "χ"
 
 
 #: observed / assumed scatter outside this range names a likely convention mix-up
@@ -149,14 +154,16 @@ def sanity_warnings(
         ratio = scatter["observed"] / scatter["assumed"]
         if ratio < SCATTER_RANGE[0]:
             out.append(
-                f"the shapes scatter by {scatter['observed']:.3f} per component (as χ), much less "
+                f"the shapes scatter by {scatter['observed']:.3f} per component (as "
+                f"{_as(scatter)}), much less "
                 f"than the {scatter['assumed']:.3f} the likelihood assumes: ε-type shapes "
                 "((a−b)/(a+b)) read as χ? then set ellipticity: epsilon in the column map "
                 "(read as χ they give too low a mass), or lower sigma_int"
             )
         elif ratio > SCATTER_RANGE[1]:
             out.append(
-                f"the shapes scatter by {scatter['observed']:.3f} per component (as χ), much more "
+                f"the shapes scatter by {scatter['observed']:.3f} per component (as "
+                f"{_as(scatter)}), much more "
                 f"than the {scatter['assumed']:.3f} the likelihood assumes: χ-type shapes read "
                 "as ε, or sigma_int (or the shape errors) too small?"
             )

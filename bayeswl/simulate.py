@@ -6,7 +6,10 @@ realisation k alone equals realisation k of a batch, and switching one contamina
 the others' draws unchanged. Decisions beyond CONVENTIONS (``docs/conventions.md``): a galaxy
 whose *observed* shape reaches |e| >= 1 (possible only through bias and pixel noise) is left out
 of the catalogue, as a shape measurement would leave it out, and counted in the metadata
-(``n_unmeasurable``); cluster members follow the projected *spherical* NFW of the first halo
+(``n_unmeasurable``); a field with ``galaxies.ellipticity: epsilon`` draws its intrinsic
+shapes, bias and noise in ε, lenses them with the Möbius map, and stores e1, e2 (and
+e1_int, e2_int) as χ with ``meta["ellipticity"] = "epsilon"`` and sigma_e in ε; cluster
+members follow the projected *spherical* NFW of the first halo
 (its M200 and c200).
 """
 
@@ -17,24 +20,23 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 from astropy.table import Table
-from scipy import stats
 
 from . import __version__
 from .config import FieldConfig
 from .cosmology import LensGeometry, make_cosmology
-from .lensing import halos_from_truth, lens_shape, total_kappa_gamma
+from .lensing import (
+    epsilon_to_chi,
+    halos_from_truth,
+    lens_epsilon,
+    lens_shape,
+    total_kappa_gamma,
+)
 from .profiles.nfw import nfw_h, nfw_scales
+from .redshifts import SMAIL_MEDIAN_OVER_ZSTAR, smail_distribution  # noqa: F401 (re-exported)
 
-#: p(z) ∝ z² exp[−(z/z*)^1.5] is a generalised gamma with a = 2, c = 1.5; its median is
-#: 1.412 z* (CONVENTIONS: the paper's "1.1412" is a typo).
-SMAIL_A, SMAIL_C = 2.0, 1.5
-SMAIL_MEDIAN_OVER_ZSTAR = float(stats.gengamma(SMAIL_A, SMAIL_C).median())
-_STREAMS = ("positions", "redshifts", "shapes", "bias", "noise", "members")
-
-
-def smail_distribution(z_med: float) -> stats.rv_continuous:
-    """The frozen scipy distribution of p(z) ∝ z² exp[−(z/z*)^1.5] with median ``z_med``."""
-    return stats.gengamma(SMAIL_A, SMAIL_C, scale=z_med / SMAIL_MEDIAN_OVER_ZSTAR)
+#: one child stream each; a new ingredient is appended (SeedSequence children are indexed, so
+#: the earlier ones keep their draws)
+_STREAMS = ("positions", "redshifts", "shapes", "bias", "noise", "members", "photoz")
 
 
 def realisation_rngs(seed: int, realisation: int) -> dict[str, np.random.Generator]:
@@ -138,8 +140,13 @@ class Simulator:
 
         kappa, gamma = total_kappa_gamma(halos_from_truth(truth), x, y, beta, geo)
         kappa, gamma = kappa[0], gamma[0]
+        # intrinsic shapes, bias and noise in the field's convention (chi, or epsilon)
         e_int = draw_intrinsic(rng["shapes"], x.size, gal.sigma_int)
-        e_img = lens_shape(e_int, gamma, 1.0 - kappa)
+        epsilon = gal.ellipticity == "epsilon"
+        if epsilon:
+            e_img = lens_epsilon(e_int, gamma / (1.0 - kappa))
+        else:
+            e_img = lens_shape(e_int, gamma, 1.0 - kappa)
         bias = draw_spin2(rng["bias"], 1, con.shape_bias)[0]
         e_obs = e_img + bias + draw_noise(rng["noise"], x.size, con.pixel_noise, con.noise_form)
         # a galaxy pushed to |e| >= 1 by bias and noise has no measurable shape: a real shape
@@ -151,6 +158,12 @@ class Simulator:
         kappa, gamma, e_int, e_obs = kappa[keep], gamma[keep], e_int[keep], e_obs[keep]
 
         g = gamma / (1.0 - kappa)
+        z_true = z
+        if gal.redshift.photo_z_error > 0:
+            scatter = gal.redshift.photo_z_error * (1.0 + z)
+            z = z + scatter * rng["photoz"].standard_normal(z.size)
+        if epsilon:  # the catalogue's e1, e2 are χ in every convention (CONVENTIONS)
+            e_int, e_obs = epsilon_to_chi(e_int), epsilon_to_chi(e_obs)
         table = Table(
             {
                 "x": x,
@@ -166,6 +179,8 @@ class Simulator:
                 "member": member,
             }
         )
+        if gal.redshift.photo_z_error > 0:
+            table["z_true"] = z_true
         if con.noise_form == "gaussian":
             table["sigma_e"] = np.full(len(table), con.pixel_noise)
         for col, unit in (("x", "arcsec"), ("y", "arcsec")):
@@ -183,6 +198,7 @@ class Simulator:
                 "truth": truth,
                 "config_yaml": yaml.safe_dump(f.raw, sort_keys=False),
                 "bayeswl_version": __version__,
+                **({"ellipticity": "epsilon"} if epsilon else {}),
             }
         )
         return table

@@ -6,6 +6,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py pair RUN A,B [--realisations N] [--dynesty]
     .venv/bin/python benchmarks/sbc_diagnostics.py importance RUN DIR [--draws 20000] [--save F]
     .venv/bin/python benchmarks/sbc_diagnostics.py missed RUN DIR
+    .venv/bin/python benchmarks/sbc_diagnostics.py photoz RUN [--realisations N]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -53,6 +54,11 @@ samples. A fit's largest ln L lies a few tenths below the maximum (its samples a
 posterior's; in 8 dimensions ~0.5 below); a gap of several units is a region the fit has no
 sample of (a mode, or a spike of a galaxy on a critical curve).
 
+``photoz`` checks the redshift marginalisation of a run whose model fits photometric (or
+population) redshifts: the ⟨β⟩, ⟨β²⟩ approximation of :mod:`bayeswl.redshifts`, which the
+likelihood uses, against the exact per-galaxy marginalisation over a 200-point z grid
+(``ShearLikelihood.redshift_marginal``), at the truth and at the approximation's local maximum.
+
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
 started from 64 draws of the fit's own weighted samples, and prints, per parameter, the
@@ -85,6 +91,7 @@ from bayeswl.analysis.calibration import (  # noqa: E402
 from bayeswl.batch.runspec import RunSpec, load_run  # noqa: E402
 from bayeswl.batch.store import RunStore  # noqa: E402
 from bayeswl.batch.tasks import make_tasks, pin_threads, task_payload  # noqa: E402
+from bayeswl.batch.tasks import task_catalogue as simulated_catalogue  # noqa: E402
 from bayeswl.config import field_from_dict  # noqa: E402
 from bayeswl.estimators import weighted_mean_std  # noqa: E402
 from bayeswl.fit import truth_vector  # noqa: E402
@@ -92,7 +99,6 @@ from bayeswl.likelihood import PriorTransform, build_likelihood  # noqa: E402
 from bayeswl.model import ModelSpace  # noqa: E402
 from bayeswl.priors import Circle, Fixed  # noqa: E402
 from bayeswl.results import load_result  # noqa: E402
-from bayeswl.simulate import simulate  # noqa: E402
 
 GRID = 4001
 #: seed of the importance-sampling references (with the realisation: one stream each)
@@ -109,7 +115,8 @@ def task_catalogue(run: RunSpec, realisation: int):
         run = run.shrink(realisations=realisation + 1)
     task = next(t for t in make_tasks(run) if t.realisation == realisation)
     payload = task_payload(run, task)
-    return task, simulate(field_from_dict(payload["field"], source=run.source), realisation)
+    field = field_from_dict(payload["field"], source=run.source)
+    return task, simulated_catalogue(field, realisation)
 
 
 def task_problem(run: RunSpec, realisation: int):
@@ -502,6 +509,56 @@ def wilks(run_path: str, realisations: int | None, source_plane: bool) -> None:
     )
 
 
+def _photoz_one(job: tuple[str, int]) -> dict:
+    from bayeswl import redshifts
+
+    pin_threads()
+    run_path, k = job
+    run = load_run(run_path)
+    task, table = task_catalogue(run, k)
+    space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
+    like = build_likelihood(space, table)
+    spec = space.config.likelihood
+    z_grid = np.linspace(0.005, 4.0, 200)
+    prior = redshifts.population_density(z_grid, spec.n_z.kind, spec.n_z.z_med)
+    if spec.z_source == "population":
+        pdf = np.repeat(prior[None, :], like.x.size, axis=0)
+    else:
+        if len(table) != like.x.size:
+            raise SystemExit(f"r{k:04d}: the fit left galaxies out; photoz needs all")
+        sigma = np.asarray(table["z_err"], float) if "z_err" in table.colnames else None
+        pdf = redshifts.galaxy_pdfs(z_grid, np.asarray(table["z"], float), sigma,
+                                    spec.photo_z_error, prior)  # fmt: skip
+    truth = truth_vector(space.names, table.meta["truth"])
+    best = local_max(space, like, truth)[1]
+    pts = np.vstack([truth, best])
+    approx, exact = like.batch(pts), like.redshift_marginal(pts, z_grid, pdf)
+    return {"realisation": k, "approx": approx, "exact": exact, "dim": space.ndim}
+
+
+def photoz(run_path: str, realisations: int | None) -> None:
+    """The ⟨β⟩, ⟨β²⟩ approximation of a run's redshift marginalisation against the exact one,
+    sampler-free: per realisation, ln L of both at the truth and at the approximate likelihood's
+    local maximum from the truth. Δ = ln L(approx) − ln L(exact); what a posterior feels is the
+    change of Δ between the two points (a constant offset cancels)."""
+    run = load_run(run_path)
+    n = realisations or run.realisations
+    with ProcessPoolExecutor(2) as pool:
+        rows = list(pool.map(_photoz_one, [(run_path, k) for k in range(n)]))
+    d = np.array([r["approx"] - r["exact"] for r in rows])
+    ratio = np.array([r["exact"][1] - r["exact"][0] for r in rows])
+    ratio_a = np.array([r["approx"][1] - r["approx"][0] for r in rows])
+    dd = d[:, 1] - d[:, 0]
+    print(f"== {run_path}: {n} realisations; Δ = ln L(<beta> approximation) − ln L(exact)")
+    print(f"Δ at the truth: mean {d[:, 0].mean():+.3f}, sd {d[:, 0].std():.3f}, "
+          f"max |Δ| {np.abs(d[:, 0]).max():.3f}")  # fmt: skip
+    print(f"Δ(max) − Δ(truth): mean {dd.mean():+.3f}, sd {dd.std():.3f}, "
+          f"max |.| {np.abs(dd).max():.3f}")  # fmt: skip
+    print(f"2[ln L(max) − ln L(truth)]: exact mean {2 * ratio.mean():.2f}, approximation "
+          f"{2 * ratio_a.mean():.2f} (chi2_{rows[0]['dim']} mean {rows[0]['dim']}; the maximum "
+          "is the approximation's)")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -528,6 +585,9 @@ def main() -> None:
     ms = sub.add_parser("missed")
     ms.add_argument("run")
     ms.add_argument("dir")
+    pz = sub.add_parser("photoz")
+    pz.add_argument("run")
+    pz.add_argument("--realisations", type=int)
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -541,6 +601,8 @@ def main() -> None:
         importance(a.run, a.dir, a.draws, a.save)
     elif a.cmd == "missed":
         missed(a.run, a.dir)
+    elif a.cmd == "photoz":
+        photoz(a.run, a.realisations)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -26,7 +26,7 @@ LAYERS = {
         0,
     ),  # fmt: skip
     "profiles": 1,
-    **dict.fromkeys(["lensing", "noise", "priors", "regions"], 2),
+    **dict.fromkeys(["lensing", "noise", "epsilon_density", "redshifts", "priors", "regions"], 2),
     "config": 3,
     **dict.fromkeys(["model", "dynesty_patches", "sampling", "sampling_nautilus"], 4),
     **dict.fromkeys(["likelihood", "simulate", "polish", "results"], 5),
@@ -70,8 +70,15 @@ def _imports(mod: str, path: Path, known: set[str]) -> set[str]:
     return out
 
 
+#: modules of a package that sit lower than their package: the survey reader and writer, which
+#: the batch layer uses to fit simulated catalogues as read from their survey files
+SUBMODULE_LAYERS = {"realdata.sky": 6, "realdata.survey_format": 6}
+
+
 def _layer(mod: str) -> int:
     parts = mod.split(".")
+    if ".".join(parts[1:3]) in SUBMODULE_LAYERS:
+        return SUBMODULE_LAYERS[".".join(parts[1:3])]
     return LAYERS[parts[1] if len(parts) > 1 else "bayeswl"]
 
 

@@ -179,9 +179,10 @@ def test_fit_summary_and_plot_field_of_a_survey_catalogue(tmp_path, capsys):
     # the report states what changed a number, and its captions say what is drawn
     st = rep["settings"]
     assert st["lens redshift z_lens"] == "0.6 (from the model file)"
-    assert st["shapes"].startswith("chi in the catalogue (fitted as χ), e2 sign +1")
-    assert (
-        st["shape errors"] == "per-galaxy σ_total from the weights (WEIGHT): replaces σ_int = 0.3"
+    assert st["shapes"].startswith("chi in the catalogue (fitted in chi: σ_int and the errors")
+    assert st["shape errors"].startswith(
+        "per-galaxy σ_total = 1/√w from the weights (WEIGHT): measurement noise √(σ_total² − "
+        "σ_int²) with σ_int = 0.3"
     )
     assert "m_mean -0.015" in st["survey calibration"]
     assert row["sigma_west_arcsec"] == pytest.approx(

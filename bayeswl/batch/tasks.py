@@ -117,15 +117,28 @@ def task_payload(
     }
 
 
+def task_catalogue(field, realisation: int):
+    """The catalogue a task fits: realisation k of its field, and, where the field has a
+    ``survey`` block, as read back from its survey file (bayeswl.realdata.survey_format)."""
+    from ..simulate import simulate
+
+    table = simulate(field, realisation)
+    if field.survey is not None:
+        from ..realdata.survey_format import survey_round_trip
+
+        table = survey_round_trip(table, field.survey, sigma_int=field.galaxies.sigma_int,
+                                  seed=field.seed, realisation=realisation)  # fmt: skip
+    return table
+
+
 def execute(payload: dict) -> dict:
     """Simulate the task's catalogue and fit its model; never raises (failures are returned)."""
     from ..config import field_from_dict
-    from ..simulate import simulate
 
     t = payload["task"]
     try:
         field = field_from_dict(payload["field"], source=f"task {payload['key']}")
-        table = simulate(field, t["realisation"])
+        table = task_catalogue(field, t["realisation"])
         run: RunSpec = payload["run"]
         model = run.model_config(t["model"], table.meta["truth"])
         extra = {

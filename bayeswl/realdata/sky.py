@@ -248,6 +248,7 @@ def read_sky_catalogue(
             "dropped": causes,
             "bad_z": n_bad_z,
             "column_map": columns.model_dump(exclude_none=True),
+            "ellipticity": columns.ellipticity,  # of sigma_e / sigma_total and the fit's σ_int
             "calibration": calibration,
         }
     )

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 from astropy.coordinates import SkyCoord
-from astropy.table import Table
 
-from ..config import load_field
+from ..config import SurveySpec, load_field
 from ..shipped import shipped
 from ..simulate import simulate
 from .sky import tangent_to_sky
+from .survey_format import to_survey
 
 CENTRE_DEG = (150.1, 2.2)
 M_BIAS = -0.015
@@ -35,49 +35,12 @@ def make_survey_example(out: Path, *, seed: int = 2026, realisation: int = 0) ->
     field = load_field(shipped("runs/fields/baseline.yaml"))
     table = simulate(field, realisation, seed=seed)
     rng = np.random.default_rng([seed, realisation, 7])
-    n = len(table)
+    spec = SurveySpec(m=M_BIAS, response=0.70, response_scatter=0.08, c_mean=(1.0e-3, -5.0e-4),
+                      c_scatter=5.0e-4, centre=CENTRE_DEG)  # fmt: skip
+    survey, columns = to_survey(table, spec, rng, sigma_int=SIGMA_INT)
+    survey.write(out / "survey.fits", overwrite=True)
+    columns["field_size"] = "200 arcsec"
     centre = SkyCoord(*CENTRE_DEG, unit="deg")
-    ra, dec = tangent_to_sky(table["x"], table["y"], centre)
-    r11 = np.clip(rng.normal(0.70, 0.08, n), 0.3, None)
-    r22 = np.clip(rng.normal(0.70, 0.08, n), 0.3, None)
-    c1 = rng.normal(1.0e-3, 5.0e-4, n)
-    c2 = rng.normal(-5.0e-4, 5.0e-4, n)
-    r11_mean, r22_mean = float(np.mean(r11)), float(np.mean(r22))  # equal weights below
-    response = (1.0 + M_BIAS) * (r11_mean + r22_mean) / 2.0
-    weight = np.full(n, 1.0 / (response * SIGMA_INT) ** 2)
-    e1 = (1.0 + M_BIAS) * r11_mean * np.asarray(table["e1"], float) + c1
-    e2 = (1.0 + M_BIAS) * r22_mean * np.asarray(table["e2"], float) + c2
-    Table(
-        {
-            "RA": ra,
-            "DEC": dec,
-            "E_1": e1,
-            "E_2": e2,
-            "R11": r11,
-            "R22": r22,
-            "C1": c1,
-            "C2": c2,
-            "WEIGHT": weight,
-            "Z_PHOT": np.asarray(table["z"], float),
-        }  # fmt: skip
-    ).write(out / "survey.fits", overwrite=True)
-    columns = {
-        "columns": {
-            "ra": "RA",
-            "dec": "DEC",
-            "e1": "E_1",
-            "e2": "E_2",
-            "weight": "WEIGHT",
-            "z": "Z_PHOT",
-            "R11": "R11",
-            "R22": "R22",
-            "c1": "C1",
-            "c2": "C2",
-            "m": M_BIAS,
-        },  # fmt: skip
-        "centre": {"ra": CENTRE_DEG[0], "dec": CENTRE_DEG[1]},
-        "field_size": "200 arcsec",
-    }
     path = out / "columns.yaml"
     path.write_text(
         "# Column map of survey.fits (made by `bayeswl make-survey-example`): shapes carry\n"

@@ -81,16 +81,18 @@ def _data_rows(res: FitResult) -> list[tuple[str, str]]:
              f"{data.get('z_lens_source') or 'the model file'})")]  # fmt: skip
     cmap = data.get("column_map")
     if cmap:
-        rows.append(("shapes", f"{cmap.get('ellipticity', 'chi')} in the catalogue (fitted as "
-                     f"χ), e2 sign {cmap.get('e2_sign', 1):+d}, columns e1 = {cmap.get('e1')}, "
-                     f"e2 = {cmap.get('e2')}"))  # fmt: skip
+        conv = cmap.get("ellipticity", "chi")
+        rows.append(("shapes", f"{conv} in the catalogue (fitted in {conv}: σ_int and the "
+                     f"errors in {conv}), e2 sign {cmap.get('e2_sign', 1):+d}, columns e1 = "
+                     f"{cmap.get('e1')}, e2 = {cmap.get('e2')}"))  # fmt: skip
     used = res.attrs.get("shape_errors")
     if used:
         like = model.get("likelihood") or {}
         rows.append(("shape errors", {
-            "sigma_total": "per-galaxy σ_total from the weights"
+            "sigma_total": "per-galaxy σ_total = 1/√w from the weights"
             + (f" ({cmap['weight']})" if cmap and cmap.get("weight") else "")
-            + f": replaces σ_int = {like.get('sigma_int')}",
+            + f": measurement noise √(σ_total² − σ_int²) with σ_int = {like.get('sigma_int')} "
+            "(exact form; option 7: σ_total replaces σ_int)",
             "sigma_e": f"per-galaxy σ_e (measurement noise) with σ_int = {like.get('sigma_int')}",
             "model": f"σ_int = {like.get('sigma_int')}, sigma_shape = {like.get('sigma_shape')}",
         }.get(used, used)))  # fmt: skip
