@@ -65,9 +65,9 @@ def galaxy_pdfs(
     ``relative_error`` (1 + z)."""
     zp = np.asarray(z_phot, dtype=float)[:, None]
     if sigma is not None:
-        s = np.asarray(sigma, dtype=float)[:, None] * np.ones_like(z_grid)[None, :]
+        s = np.asarray(sigma, dtype=float)[:, None]
     else:
-        s = relative_error * (1.0 + z_grid)[None, :] * np.ones_like(zp)
+        s = relative_error * (1.0 + z_grid)[None, :]
     pdf = n_z[None, :] * np.exp(-0.5 * ((zp - z_grid[None, :]) / s) ** 2) / s
     return pdf / np.trapezoid(pdf, z_grid, axis=1)[:, None]
 

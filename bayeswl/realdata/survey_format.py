@@ -98,6 +98,4 @@ def survey_round_trip(
             out = read_sky_catalogue(path, cmap, centre)
     reader_meta = dict(out.meta)
     out.meta = {**table.meta, **reader_meta, "source": f"survey of {table.meta.get('field')}"}
-    if "truth" in table.meta:
-        out.meta["truth"] = table.meta["truth"]
     return out
