@@ -3,8 +3,8 @@
 # Gaussian image-plane noise 0.05 per component, galaxies with |e| >= 1 kept), with every
 # catalogue's z a photo-z, z_true + N(0, 0.05 (1 + z_true)). The fit marginalises each galaxy's
 # redshift over p(z | z_phot) ~ n(z) N(z_phot; z, 0.05 (1 + z)), n(z) the same Smail form, by
-# the <beta>, <beta^2> moments of that PDF (bayeswl.redshifts; its error against the exact
-# marginalisation: benchmarks/sbc_diagnostics.py photoz, docs/survey.md).
+# Gauss quadrature in beta with 3 nodes per galaxy (likelihood.z_nodes; bayeswl.redshifts; its
+# error against the whole z grid: benchmarks/sbc_diagnostics.py photoz, docs/survey.md).
 name: sbc_nfw_photoz_paper_range
 seed: 2503
 field: fields/baseline.yaml
