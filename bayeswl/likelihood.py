@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import epsilon_density, noise
+from . import epsilon_density, epsilon_selection, noise
 from ._numba import HAVE_NUMBA, njit
 from .catalogue import DroppedRowsWarning
 from .errors import BayeswlInputError
@@ -161,6 +161,10 @@ class ShearLikelihood:
             self._eps = eps
             self._sn = np.ascontiguousarray(sn)
             self.log_norm = 0.0  # every galaxy's density is whole (its constants included)
+            if np.any(sn > 0):  # noisy ε shapes are kept only inside the unit circle
+                self._sel_table, self._sel_row, self._sel_frac = epsilon_selection.selection_rows(
+                    float(self.sigma), sn
+                )
         elif self.noisy:
             if np.ndim(self.sigma) != 0:
                 raise BayeswlInputError(
@@ -176,6 +180,8 @@ class ShearLikelihood:
         else:
             self.log_norm = log_normalisation(self.sigma, self.e, self.form)
         self._gal = None
+        if not hasattr(self, "_sel_table"):
+            self._sel_table = None
         if self.beta_weights is not None:
             self._expand_to_nodes()
         self._step = chunk_size(self._e1.size)
@@ -192,7 +198,8 @@ class ShearLikelihood:
             self._logw = np.log(w / np.sum(w, axis=1, keepdims=True))
         self._beta = np.ascontiguousarray(nodes.ravel())
         self._beta_mean = np.sum(w * nodes, axis=1) / np.sum(w, axis=1)
-        for name in ("_e1", "_e2", "_root", "_inv_s2", "_sn", "_eps", "_ec"):
+        for name in ("_e1", "_e2", "_root", "_inv_s2", "_sn", "_eps", "_ec", "_sel_row",
+                     "_sel_frac"):  # fmt: skip
             if hasattr(self, name):
                 setattr(self, name, np.ascontiguousarray(getattr(self, name)[gal]))
         self._gal = gal
@@ -206,6 +213,27 @@ class ShearLikelihood:
         with np.errstate(divide="ignore"):
             lse = np.log(np.sum(np.exp(t - safe), axis=2)) + safe[..., 0]
         return np.sum(lse, axis=1)
+
+    def log_selection(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray | None:
+        """ln P(|ε_obs| < 1 | g) per entry (K, entries) at total κ and γ (β in): the factor by
+        which a noisy ε catalogue's densities are divided, its shapes being those inside the
+        unit circle (:mod:`bayeswl.epsilon_selection`); None where none applies (χ shapes, or
+        no noise)."""
+        if self._sel_table is None:
+            return None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gabs = np.ascontiguousarray(np.abs(gamma) / np.abs(1.0 - kappa), dtype=float)
+        return epsilon_selection.log_selection(np.atleast_2d(gabs), self._sel_table,
+                                               self._sel_row, self._sel_frac)  # fmt: skip
+
+    def _total(self, terms: np.ndarray, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """ln L (K,) less ``log_norm`` from per-entry terms (K, entries) at per-entry κ, γ (β
+        in): the sum over galaxies (of the mixture over β nodes where the redshift is
+        marginalised), less the selection of noisy ε shapes (mixed the same way)."""
+        reduce = self._mixture_sum if self._gal is not None else (lambda v: np.sum(v, axis=1))
+        out = reduce(terms)
+        sel = self.log_selection(kappa, gamma)
+        return out if sel is None else out - reduce(sel)
 
     @property
     def n_components(self) -> int:
@@ -229,10 +257,6 @@ class ShearLikelihood:
                 out = out + delens_log_jacobian(self._e1, self._e2, self._root, g1, g2, om, den)
         return out
 
-    def shape_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-        """Σ_i of the point-dependent terms of ln L, (K,), for total κ and γ (K, N) (β in)."""
-        return np.sum(self.galaxy_terms(kappa, gamma), axis=1)
-
     def redshift_marginal(self, theta: np.ndarray, z_grid: np.ndarray, pdf: np.ndarray):
         """ln L at points θ (K, D) with each galaxy's redshift marginalised over its PDF on the
         whole grid (``pdf`` (N, M) on ``z_grid``, trapezoidal weights, M nodes per galaxy):
@@ -249,8 +273,7 @@ class ShearLikelihood:
         zero = np.zeros((1, self._e1.size))  # one entry per galaxy, or per (galaxy, β node)
         with np.errstate(all="ignore"):
             terms = self.galaxy_terms(zero, zero.astype(complex))
-            total = np.sum(terms, axis=1) if self._gal is None else self._mixture_sum(terms)
-            return float(total[0] + self.log_norm)
+            return float(self._total(terms, zero, zero.astype(complex))[0] + self.log_norm)
 
     def lensing(self, t: np.ndarray, values: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """κ and γ, (K, N), of the model at K points (K, D) for the galaxies used, as the
@@ -263,12 +286,11 @@ class ShearLikelihood:
         with np.errstate(all="ignore"):  # non-finite values become -inf in batch()
             if self._gal is None:
                 kappa, gamma = self.lensing(t, vals)
-                return self.shape_terms(kappa, gamma) + self.log_norm
-            kappa, gamma = total_kappa_gamma(self.space.halos(t, values=vals), self.x, self.y,
-                                             1.0, self.space.geometry)  # fmt: skip
-            terms = self.galaxy_terms(kappa[:, self._gal] * self._beta,
-                                      gamma[:, self._gal] * self._beta)  # fmt: skip
-            return self._mixture_sum(terms) + self.log_norm
+            else:
+                kappa, gamma = total_kappa_gamma(self.space.halos(t, values=vals), self.x,
+                                                 self.y, 1.0, self.space.geometry)  # fmt: skip
+                kappa, gamma = kappa[:, self._gal] * self._beta, gamma[:, self._gal] * self._beta
+            return self._total(self.galaxy_terms(kappa, gamma), kappa, gamma) + self.log_norm
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :func:`chunk_size` points."""
@@ -319,7 +341,7 @@ def _block_log_jacobian(e1, e2, root, beta, kappa, g1, g2, start, stop):
 
 
 def _make_shape_kernel(exact: bool):
-    """The compiled reduction over galaxies of :meth:`ShearLikelihood.shape_terms`.
+    """The compiled reduction over galaxies of :meth:`ShearLikelihood.galaxy_terms`.
 
     ``exact`` is a closure constant, so numba compiles the branch away (a run-time flag in the
     inner loop stops inlining and costs a factor 2.5). The closure holds only that bool: a
@@ -682,7 +704,8 @@ class CompiledLikelihood(ShearLikelihood):
                 kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
                 float(self.sigma) ** 2, out,
             )  # fmt: skip
-            return out
+            sel = self.log_selection(kappa * self._beta, (g1 + 1j * g2) * self._beta)
+            return out if sel is None else out - np.sum(sel, axis=1)
         if self.noisy:
             shape_loglike_noisy(
                 kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
@@ -711,7 +734,8 @@ class CompiledLikelihood(ShearLikelihood):
         else:
             kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
             kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
-        return self._mixture_sum(terms) + self.log_norm
+        b = self._beta
+        return self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
 
 
 def compiled_available(space: ModelSpace) -> bool:

@@ -22,7 +22,7 @@ import yaml
 from astropy.table import Table
 
 from . import __version__
-from .config import FieldConfig
+from .config import ContaminantSpec, FieldConfig, GalaxySpec
 from .cosmology import LensGeometry, make_cosmology
 from .lensing import (
     epsilon_to_chi,
@@ -71,6 +71,29 @@ def draw_noise(rng: np.random.Generator, n: int, sigma: float, form: str) -> np.
     if form == "gaussian":
         return sigma * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
     return draw_spin2(rng, n, sigma)
+
+
+def observed_shapes(
+    rng: dict[str, np.random.Generator],
+    kappa: np.ndarray,
+    gamma: np.ndarray,
+    galaxies: GalaxySpec,
+    contaminants: ContaminantSpec,
+) -> tuple[np.ndarray, complex, np.ndarray]:
+    """Intrinsic shapes, the realisation's additive bias and the observed shapes of sources
+    lensed by total κ and γ (N,) (β applied), all in the field's convention (χ, or ε):
+    intrinsic ~ N(0, σ_int) per component below |e| = 1, lensed, plus the bias and the
+    per-galaxy noise. Uses the generators ``shapes``, ``bias`` and ``noise`` of
+    :func:`realisation_rngs`; no galaxy is dropped here."""
+    n = np.shape(kappa)[0]
+    e_int = draw_intrinsic(rng["shapes"], n, galaxies.sigma_int)
+    if galaxies.ellipticity == "epsilon":
+        e_img = lens_epsilon(e_int, gamma / (1.0 - kappa))
+    else:
+        e_img = lens_shape(e_int, gamma, 1.0 - kappa)
+    bias = draw_spin2(rng["bias"], 1, contaminants.shape_bias)[0]
+    noise = draw_noise(rng["noise"], n, contaminants.pixel_noise, contaminants.noise_form)
+    return e_int, bias, e_img + bias + noise
 
 
 def sample_members(
@@ -140,15 +163,8 @@ class Simulator:
 
         kappa, gamma = total_kappa_gamma(halos_from_truth(truth), x, y, beta, geo)
         kappa, gamma = kappa[0], gamma[0]
-        # intrinsic shapes, bias and noise in the field's convention (chi, or epsilon)
-        e_int = draw_intrinsic(rng["shapes"], x.size, gal.sigma_int)
         epsilon = gal.ellipticity == "epsilon"
-        if epsilon:
-            e_img = lens_epsilon(e_int, gamma / (1.0 - kappa))
-        else:
-            e_img = lens_shape(e_int, gamma, 1.0 - kappa)
-        bias = draw_spin2(rng["bias"], 1, con.shape_bias)[0]
-        e_obs = e_img + bias + draw_noise(rng["noise"], x.size, con.pixel_noise, con.noise_form)
+        e_int, bias, e_obs = observed_shapes(rng, kappa, gamma, gal, con)
         # a galaxy pushed to |e| >= 1 by bias and noise has no measurable shape: a real shape
         # catalogue does not contain it, so it is left out (and counted), deterministically,
         # unless the field keeps it (gaussian noise: the likelihood convolves with its σ)

@@ -7,6 +7,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py importance RUN DIR [--draws 20000] [--save F]
     .venv/bin/python benchmarks/sbc_diagnostics.py missed RUN DIR
     .venv/bin/python benchmarks/sbc_diagnostics.py photoz RUN [--realisations N]
+    .venv/bin/python benchmarks/sbc_diagnostics.py information RUN [--draws 100000]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -55,9 +56,15 @@ posterior's; in 8 dimensions ~0.5 below); a gap of several units is a region the
 sample of (a mode, or a spike of a galaxy on a critical curve).
 
 ``photoz`` checks the redshift marginalisation of a run whose model fits photometric (or
-population) redshifts: the ⟨β⟩, ⟨β²⟩ approximation of :mod:`bayeswl.redshifts`, which the
-likelihood uses, against the exact per-galaxy marginalisation over a 200-point z grid
-(``ShearLikelihood.redshift_marginal``), at the truth and at the approximation's local maximum.
+population) redshifts: the few Gauss nodes in β per galaxy of :mod:`bayeswl.redshifts`, which
+the likelihood uses, against the marginalisation over a 200-point z grid
+(``ShearLikelihood.redshift_marginal``), at the truth and at the nodes' local maximum.
+
+``information`` is the information equality galaxy by galaxy (sampler-free, and without the
+catalogue: :mod:`bayeswl.analysis.information`): for a source at given κ and |g| (outside, next
+to and inside a critical curve), shapes drawn by the run's simulator and scored by its
+likelihood; E[s²]/E[−H] per lens direction is 1 and the mean score 0 for a likelihood that is
+the simulator's density, and < 1 where the posterior it gives is too narrow.
 
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
@@ -537,7 +544,7 @@ def _photoz_one(job: tuple[str, int]) -> dict:
 
 
 def photoz(run_path: str, realisations: int | None) -> None:
-    """The ⟨β⟩, ⟨β²⟩ approximation of a run's redshift marginalisation against the exact one,
+    """The Gauss nodes in β of a run's redshift marginalisation against the whole z grid,
     sampler-free: per realisation, ln L of both at the truth and at the approximate likelihood's
     local maximum from the truth. Δ = ln L(approx) − ln L(exact); what a posterior feels is the
     change of Δ between the two points (a constant offset cancels)."""
@@ -549,7 +556,7 @@ def photoz(run_path: str, realisations: int | None) -> None:
     ratio = np.array([r["exact"][1] - r["exact"][0] for r in rows])
     ratio_a = np.array([r["approx"][1] - r["approx"][0] for r in rows])
     dd = d[:, 1] - d[:, 0]
-    print(f"== {run_path}: {n} realisations; Δ = ln L(<beta> approximation) − ln L(exact)")
+    print(f"== {run_path}: {n} realisations; Δ = ln L(beta nodes) − ln L(whole z grid)")
     print(f"Δ at the truth: mean {d[:, 0].mean():+.3f}, sd {d[:, 0].std():.3f}, "
           f"max |Δ| {np.abs(d[:, 0]).max():.3f}")  # fmt: skip
     print(f"Δ(max) − Δ(truth): mean {dd.mean():+.3f}, sd {dd.std():.3f}, "
@@ -557,6 +564,45 @@ def photoz(run_path: str, realisations: int | None) -> None:
     print(f"2[ln L(max) − ln L(truth)]: exact mean {2 * ratio.mean():.2f}, approximation "
           f"{2 * ratio_a.mean():.2f} (chi2_{rows[0]['dim']} mean {rows[0]['dim']}; the maximum "
           "is the approximation's)")  # fmt: skip
+
+
+#: (κ, |g|) cells of ``information``: outside, next to and inside a critical curve
+INFO_CELLS = ((0.1, 0.05), (0.3, 0.3), (0.5, 0.65), (0.5, 0.8), (0.5, 0.9), (0.5, 0.94),
+              (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3), (0.7, 2.0))  # fmt: skip
+
+
+def _information_one(job: tuple[str, float, float, int, int]) -> tuple:
+    from bayeswl.analysis.information import information_check
+
+    pin_threads()
+    run_path, kappa, gabs, draws, seed = job
+    space, like, _, _ = task_problem(load_run(run_path), 0)
+    task, table = task_catalogue(load_run(run_path), 0)
+    field = field_from_dict(task_payload(load_run(run_path), task)["field"], source=run_path)
+    sn = float(np.median(np.broadcast_to(like.sigma_noise, like.x.shape)))
+    r = information_check(space, kappa, gabs * (1 - kappa) * np.exp(0.7j), field.galaxies,
+                          field.contaminants, sigma_int=float(like.sigma), sigma_noise=sn,
+                          draws=draws, seed=seed)  # fmt: skip
+    return kappa, gabs, r
+
+
+def information(run_path: str, draws: int) -> None:
+    """The information equality of a run's likelihood against its simulator, sampler-free and
+    galaxy by galaxy (:func:`bayeswl.analysis.information.information_check`): at each cell of
+    :data:`INFO_CELLS`, ``draws`` shapes drawn by the run's field (its σ_int, convention, bias,
+    noise) and fitted with its model's σ_int and σ_n (the median of the first catalogue's).
+    Per direction (lens strength, shear angle): E[s²]/E[−H] (1 for the simulator's density;
+    < 1 a posterior too narrow) and the mean score in standard errors (0)."""
+    jobs = [(run_path, k, g, draws, 100 + i) for i, (k, g) in enumerate(INFO_CELLS)]
+    with ProcessPoolExecutor(2) as pool:
+        rows = list(pool.map(_information_one, jobs))
+    print(f"== {run_path}: information equality per galaxy, {draws} draws per cell")
+    print(f"{'kappa':>6s} {'|g|':>5s} {'kept':>6s}   strength: E[s²]/E[−H], mean score (se)"
+          "   angle: the same")  # fmt: skip
+    for kappa, gabs, r in rows:
+        z = r.score / r.score_se
+        print(f"{kappa:6.2f} {gabs:5.2f} {r.kept:6.3f}   {r.ratio[0]:7.3f} {z[0]:+7.1f}"
+              f"            {r.ratio[1]:7.3f} {z[1]:+7.1f}")  # fmt: skip
 
 
 def main() -> None:
@@ -588,6 +634,9 @@ def main() -> None:
     pz = sub.add_parser("photoz")
     pz.add_argument("run")
     pz.add_argument("--realisations", type=int)
+    inf = sub.add_parser("information")
+    inf.add_argument("run")
+    inf.add_argument("--draws", type=int, default=100_000)
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -603,6 +652,8 @@ def main() -> None:
         missed(a.run, a.dir)
     elif a.cmd == "photoz":
         photoz(a.run, a.realisations)
+    elif a.cmd == "information":
+        information(a.run, a.draws)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

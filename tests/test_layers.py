@@ -26,7 +26,18 @@ LAYERS = {
         0,
     ),  # fmt: skip
     "profiles": 1,
-    **dict.fromkeys(["lensing", "noise", "epsilon_density", "redshifts", "priors", "regions"], 2),
+    **dict.fromkeys(
+        [
+            "lensing",
+            "noise",
+            "epsilon_density",
+            "epsilon_selection",
+            "redshifts",
+            "priors",
+            "regions",
+        ],
+        2,
+    ),
     "config": 3,
     **dict.fromkeys(["model", "dynesty_patches", "sampling", "sampling_nautilus"], 4),
     **dict.fromkeys(["likelihood", "simulate", "polish", "results"], 5),
