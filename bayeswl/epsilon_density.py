@@ -23,10 +23,13 @@ linearised Gaussian
 plus the first order in the map's curvature (:func:`closed_form`), exact at σ_n = 0. Where
 that is not small (√q σ_n ≥ U_CLOSED, q = min(|g|², 1/|g|²)) the integral is taken by
 Gauss–Hermite quadrature in the source plane under the product of the source prior and the
-pulled-back noise (:func:`proposal`, :func:`node_log_integrand`), of order 4, or 8 near a
-critical curve. Measured against brute-force 2-D integration (tests/test_epsilon_density.py,
-docs/survey.md): |Δ ln p| ≤ 2e-3 per galaxy for |g| ≤ 0.45 at σ_n ≤ 0.1, ≤ 6e-3 up to
-|g| = 0.75 and far inside a critical curve, up to 0.03 next to one.
+pulled-back noise (:func:`proposal`, :func:`node_log_integrand`), of order 4 far from a
+critical curve rising to 64 next to one (:data:`ORDERS`, :data:`Q_STEPS`). Measured against
+brute-force 2-D integration (tests/test_epsilon_density.py, docs/survey.md): |Δ ln p| ≤ 2e-3
+per galaxy for |g| ≤ 0.45 at σ_n ≤ 0.1, ≤ 6e-3 up to |g| = 0.75 and far inside a critical
+curve (with orders 4 and 8 only; the information equality per galaxy, which the likelihood
+of a catalogue feels, is in docs/survey.md). A catalogue's shapes lie inside the unit circle,
+so each density is divided by the probability of that (:mod:`bayeswl.epsilon_selection`).
 
 Everything is plain arithmetic on scalars or arrays, so the numpy path (:func:`log_density`)
 and the compiled kernel (:mod:`bayeswl.likelihood`) share the formulas.
@@ -128,11 +131,14 @@ def closed_form(e1, e2, g1, g2, a, sigma_int2, sigma_n2):
 
 
 #: the closed form is used where √q σ_n < U_CLOSED, q = min(|g|², 1/|g|²) (its error then
-#: ≲ 1e-3 per galaxy); elsewhere Gauss–Hermite of order ORDERS[0], or ORDERS[1] where
-#: q > Q_ORDER8 (|g| within 0.6–1/0.6 of the critical curve)
+#: ≲ 1e-3 per galaxy); elsewhere Gauss–Hermite of order ORDERS[k], k the number of
+#: Q_STEPS that q exceeds: nearer a critical curve the integrand varies faster (measured by the
+#: information equality, bayeswl.analysis.information: at |g| = 0.97 order 8 gave a Fisher
+#: information 3.8× the score's variance and a mean score 49 standard errors from 0, order 64
+#: 0.95 and 0.8; at 0.94 order 32 0.99 and 0.5)
 U_CLOSED = 0.012
-Q_ORDER8 = 0.36
-ORDERS = (4, 8)
+Q_STEPS = (0.36, 0.6, 0.9)
+ORDERS = (4, 8, 32, 64)
 GH_NODES = tuple(np.polynomial.hermite.hermgauss(n)[0] for n in ORDERS)
 GH_LOGW = tuple(np.log(np.polynomial.hermite.hermgauss(n)[1]) for n in ORDERS)
 #: subtracted from a node's ln integrand outside the unit disk (a select without a branch)
@@ -142,11 +148,11 @@ OUTSIDE = 1e300
 @njit(inline=True)
 def method(g1, g2, a, sigma_n):
     """0: the closed form (always where σ_n = 0: the exact noise-free density); 1, 2:
-    Gauss–Hermite of order ORDERS[0], ORDERS[1]."""
+    Gauss–Hermite of order ORDERS[code − 1] (the nearer the critical curve, the higher)."""
     g2abs = (g1 * g1 + g2 * g2) / (a * a)
     q = np.minimum(g2abs, 1.0 / g2abs)
     quad = (q * sigma_n * sigma_n >= U_CLOSED * U_CLOSED) * 1
-    return quad * (1 + (q > Q_ORDER8) * 1)
+    return quad * (1 + (q > Q_STEPS[0]) * 1 + (q > Q_STEPS[1]) * 1 + (q > Q_STEPS[2]) * 1)
 
 
 @njit(inline=True)
@@ -228,9 +234,10 @@ def log_density(eps, gamma, one_minus_kappa, sigma_int: float, sigma_n=0.0) -> n
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.asarray(closed_form(e1, e2, g1, g2, a, si2, sn2), dtype=float)
         which = method(g1, g2, a, np.sqrt(sn2))
-        for code in (1, 2):
-            sel = which == code
-            if sel.any():
-                out[sel] = _quadrature(e1[sel], e2[sel], g1[sel], g2[sel], a[sel], si2,
-                                       sn2[sel], code)  # fmt: skip
+        for code in range(1, len(ORDERS) + 1):
+            idx = np.flatnonzero(which == code)
+            step = max(1, 2**22 // ORDERS[code - 1] ** 2)  # memory: nodes × galaxies per call
+            for i in range(0, idx.size, step):
+                j = idx[i : i + step]
+                out[j] = _quadrature(e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], code)
     return np.where(np.isfinite(out), out, -np.inf).reshape(shape)

@@ -568,7 +568,7 @@ def photoz(run_path: str, realisations: int | None) -> None:
 
 #: (κ, |g|) cells of ``information``: outside, next to and inside a critical curve
 INFO_CELLS = ((0.1, 0.05), (0.3, 0.3), (0.5, 0.65), (0.5, 0.8), (0.5, 0.9), (0.5, 0.94),
-              (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3), (0.7, 2.0))  # fmt: skip
+              (0.5, 0.96), (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3), (0.7, 2.0))  # fmt: skip
 
 
 def _information_one(job: tuple[str, float, float, int, int]) -> tuple:
@@ -597,12 +597,12 @@ def information(run_path: str, draws: int) -> None:
     with ProcessPoolExecutor(2) as pool:
         rows = list(pool.map(_information_one, jobs))
     print(f"== {run_path}: information equality per galaxy, {draws} draws per cell")
-    print(f"{'kappa':>6s} {'|g|':>5s} {'kept':>6s}   strength: E[s²]/E[−H], mean score (se)"
-          "   angle: the same")  # fmt: skip
+    print(f"{'kappa':>6s} {'|g|':>5s} {'kept':>6s}   strength: E[s²]/E[−H] (E[s² + H] in se), "
+          "mean score (se)   angle: the same")  # fmt: skip
     for kappa, gabs, r in rows:
-        z = r.score / r.score_se
-        print(f"{kappa:6.2f} {gabs:5.2f} {r.kept:6.3f}   {r.ratio[0]:7.3f} {z[0]:+7.1f}"
-              f"            {r.ratio[1]:7.3f} {z[1]:+7.1f}")  # fmt: skip
+        z, x = r.score / r.score_se, r.excess / r.excess_se
+        print(f"{kappa:6.2f} {gabs:5.2f} {r.kept:6.3f}   {r.ratio[0]:7.3f} ({x[0]:+5.1f}) "
+              f"{z[0]:+6.1f}       {r.ratio[1]:7.3f} ({x[1]:+5.1f}) {z[1]:+6.1f}")  # fmt: skip
 
 
 def main() -> None:

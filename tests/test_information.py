@@ -17,9 +17,11 @@ NOISE = ContaminantSpec(pixel_noise=0.05, noise_form="gaussian")
 
 
 def _assert_equality(r, tol):
+    """Mean score 0 and E[s² + H] = 0 within 4.5 standard errors, where those errors resolve a
+    relative curvature error of ``tol`` (a test that can fail)."""
     assert np.all(np.abs(r.score) < 4.5 * r.score_se)
     assert np.all(np.abs(r.excess) < 4.5 * r.excess_se)
-    assert np.all(np.abs(r.ratio - 1.0) < tol)
+    assert np.all(r.excess_se / r.fisher_curvature < tol / 4.5)
 
 
 @pytest.mark.parametrize(("kappa", "gabs"), [(0.3, 0.2), (0.5, 0.47), (0.6, 0.5)])
@@ -75,8 +77,8 @@ def test_noisy_epsilon_density_with_its_selection(kappa, gabs):
     of the shapes fall outside): with the selection divided out the score has mean 0 (without
     it, 16 standard errors from 0 at |g| = 0.86 in 10⁵ draws) and E[s²] = E[−H]."""
     r = information_check(None, kappa, gabs * np.exp(0.7j), EPS, NOISE, sigma_int=0.26,
-                          sigma_noise=0.05, draws=40_000, seed=5)  # fmt: skip
-    _assert_equality(r, 0.06)
+                          sigma_noise=0.05, draws=80_000, seed=5)  # fmt: skip
+    _assert_equality(r, 0.25)
 
 
 def test_epsilon_likelihood_divides_by_the_mixed_selection(monkeypatch):
