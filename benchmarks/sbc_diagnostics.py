@@ -568,7 +568,8 @@ def photoz(run_path: str, realisations: int | None) -> None:
 
 #: (κ, |g|) cells of ``information``: outside, next to and inside a critical curve
 INFO_CELLS = ((0.1, 0.05), (0.3, 0.3), (0.5, 0.65), (0.5, 0.8), (0.5, 0.9), (0.5, 0.94),
-              (0.5, 0.96), (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3), (0.7, 2.0))  # fmt: skip
+              (0.5, 0.96), (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3),
+              (0.7, 2.0))  # fmt: skip
 
 
 def _information_one(job: tuple[str, float, float, int, int]) -> tuple:
