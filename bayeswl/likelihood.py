@@ -420,10 +420,10 @@ def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, 
     si = math.sqrt(sigma_int2)
     inv_si = 0.5 / sigma_int2
     inv_sn = 0.5 / sigma_n2
-    if code == 4:  # near a critical curve: two proposals continuous in g, balanced
+    if code >= 4:  # near a critical curve: two proposals continuous in g, balanced
         sn = math.sqrt(sigma_n2)
-        start = _GH_START[1]
-        stop = start + _GH_N[1]
+        start = _GH_START[code - 3]
+        stop = start + _GH_N[code - 3]
         top, acc = -math.inf, 0.0
         for image in (False, True):
             for p in range(start, stop):

@@ -48,8 +48,11 @@ from .lensing import transform_components
 
 _lens_map = njit(transform_components, inline=True)
 
-#: Gauss–Hermite orders per axis of the product-proposal quadrature (methods 1 and 2)
-ORDERS = (4, 8)
+#: Gauss–Hermite orders per axis of the product-proposal quadrature (methods 1 and 2), and of
+#: the near-critical rule's proposals (method 4: ORDERS[1]; method 5, |g| within 0.8–1.25:
+#: ORDERS[2]; at |g| = 0.94 and 1.10 order 8 gave E[s²]/E[−H] of the lens strength 1.055 and
+#: 1.072, order 16 1.05 and 1.08, order 32 0.997 and 1.000: bayeswl.analysis.information)
+ORDERS = (4, 8, 32)
 #: |g| σ_n below which the closed form is used (its error ≲ 2e-3), and below which order 4
 #: suffices; |g|² below which the closed form may be used, and above which (a critical curve
 #: near) the two estimates continuous in g are taken (method 4)
@@ -99,8 +102,8 @@ def method(gabs2, sigma_n, e_abs2, s_abs2):
     """How a galaxy's density is evaluated, for |g|², noise σ_n, |χ_obs|² and |χ_s*|² (arrays
     or scalars): 0 the closed form; 1, 2 product-proposal Gauss–Hermite of order ORDERS[0],
     ORDERS[1]; 3 the edge rule (near the unit circle, and instead of order 8 where |χ_obs| >
-    10 σ_n); 4 near a critical curve. σ_n = 0 is always 0 (the exact
-    noise-free form); NaN (a = 0) takes 4."""
+    10 σ_n); 4 near a critical curve (|g| ≥ 0.8), 5 where also |g| < 1.25 (the same rule of
+    a higher order). σ_n = 0 is always 0 (the exact noise-free form); NaN (a = 0) takes 4."""
     u2 = gabs2 * sigma_n * sigma_n
     crit = (gabs2 < G2_CRITICAL) == False  # noqa: E712 (numpy arrays and numba scalars alike)
     edge = _edge(sigma_n, e_abs2, s_abs2)
@@ -111,6 +114,7 @@ def method(gabs2, sigma_n, e_abs2, s_abs2):
     code = 1 + order8 * 1
     code = code + ((edge | box) * 1) * (3 - code)
     code = code + (crit * 1) * (4 - code)
+    code = code + (crit & (gabs2 * G2_CRITICAL < 1.0)) * 1
     return (sigma_n > 0.0) * (closed == False) * code  # noqa: E712
 
 
@@ -346,7 +350,7 @@ def _lse(vals):
 
 
 def quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, code):
-    """ln p of galaxies (numpy arrays) by the quadrature ``code`` of :func:`method` (1–4; one
+    """ln p of galaxies (numpy arrays) by the quadrature ``code`` of :func:`method` (1–5; one
     code for all): a Python loop over the nodes only.
 
     1, 2: Gauss–Hermite under the product proposal (the source prior where every node falls
@@ -355,15 +359,16 @@ def quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, c
     circle (:func:`edge_node_log_integrand`). 4, near a critical curve the product proposal
     swings with the de-lensed shape (a change of g of 1e-11 moved one galaxy's ln p by 257), so
     two proposals that do not depend on it are combined by the balance heuristic
-    (:func:`mis_node`), Gauss–Hermite of order ORDERS[-1] over each.
+    (:func:`mis_node`), Gauss–Hermite of order ORDERS[1] over each; 5, the same of order
+    ORDERS[2].
     """
     si = math.sqrt(sigma_int2)
     sn2 = np.broadcast_to(sigma_n2, e1.shape)
     zero = np.zeros(e1.shape)
     inv_si, inv_sn = 0.5 / sigma_int2, 0.5 / sn2
     args = (e1, e2, g1, g2, a)
-    if code == 4:
-        nodes, logw, sn = GH_NODES[-1], GH_LOGW[-1], np.sqrt(sn2)
+    if code >= 4:
+        nodes, logw, sn = GH_NODES[code - 3], GH_LOGW[code - 3], np.sqrt(sn2)
         return _lse(np.stack([
             logw[i] + logw[j] + mis_node(nodes[i], nodes[j], *args, si, sn, image)
             for image in (False, True) for i in range(nodes.size) for j in range(nodes.size)
@@ -427,10 +432,12 @@ def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndar
         ratio, add = analytic_parts(s1, s2, m11, m12, m21, m22, g1, g2, a, si2, sn2)
         out = 0.5 * np.log(ratio) + add - math.log(2.0 * math.pi * si2) - log_trunc
         which = method((g1 * g1 + g2 * g2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2)
-        for code in range(1, 5):
-            sel = which == code
-            if sel.any():
-                out[sel] = quadrature_log_density(
-                    e1[sel], e2[sel], g1[sel], g2[sel], a[sel], si2, sn2[sel], log_trunc, code
+        for code in range(1, 6):
+            idx = np.flatnonzero(which == code)
+            step = max(1, 2**21 // ORDERS[min(code - 1, 2)] ** 2)  # memory: nodes × galaxies
+            for i in range(0, idx.size, step):
+                j = idx[i : i + step]
+                out[j] = quadrature_log_density(
+                    e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], log_trunc, code
                 )
     return np.where(np.isfinite(out), out, -np.inf).reshape(shape)

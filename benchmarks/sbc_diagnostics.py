@@ -64,7 +64,7 @@ the likelihood uses, against the marginalisation over a 200-point z grid
 catalogue: :mod:`bayeswl.analysis.information`): for a source at given κ and |g| (outside, next
 to and inside a critical curve), shapes drawn by the run's simulator and scored by its
 likelihood; E[s²]/E[−H] per lens direction is 1 and the mean score 0 for a likelihood that is
-the simulator's density, and < 1 where the posterior it gives is too narrow.
+the simulator's density, and > 1 where the posterior it gives is too narrow (< 1, too wide).
 
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
@@ -593,7 +593,7 @@ def information(run_path: str, draws: int) -> None:
     :data:`INFO_CELLS`, ``draws`` shapes drawn by the run's field (its σ_int, convention, bias,
     noise) and fitted with its model's σ_int and σ_n (the median of the first catalogue's).
     Per direction (lens strength, shear angle): E[s²]/E[−H] (1 for the simulator's density;
-    < 1 a posterior too narrow) and the mean score in standard errors (0)."""
+    > 1 a posterior too narrow, < 1 too wide) and the mean score in standard errors (0)."""
     jobs = [(run_path, k, g, draws, 100 + i) for i, (k, g) in enumerate(INFO_CELLS)]
     with ProcessPoolExecutor(2) as pool:
         rows = list(pool.map(_information_one, jobs))

@@ -1,12 +1,14 @@
 """The information equality per galaxy: is a likelihood the density its simulator draws from?
 
 For a density p(e | θ) that is the distribution of the data, the score s = ∂ ln p/∂θ has mean 0
-and E[s²] = E[−∂² ln p/∂θ²] (the Fisher information, two ways). A likelihood that claims more
-curvature than its data's score varies gives posteriors too narrow by the ratio of the two; one
-whose score has a mean is biased. This module checks both for one source at a given total κ and
-γ (β applied), with shapes drawn by the simulator's own chain
+and E[s²] = E[−∂² ln p/∂θ²] (the Fisher information, two ways). Otherwise the estimate scatters
+by E[s²]/E[−H]² while the posterior's variance is 1/E[−H] (the sandwich): a score that varies
+more than the curvature says (E[s²]/E[−H] > 1) gives posteriors too narrow by that ratio, less
+(< 1) too wide; a score with a mean gives biased ones. This module checks both for one source
+at a given total κ and γ (β applied), with shapes drawn by the simulator's own chain
 (:func:`bayeswl.simulate.observed_shapes`) and ln p from the likelihood's per-galaxy terms
-(:meth:`bayeswl.likelihood.ShearLikelihood.galaxy_terms`), along two directions of the lens:
+(:meth:`bayeswl.likelihood.ShearLikelihood.galaxy_terms`, less its selection), along two
+directions of the lens:
 
 * ``amplitude``: κ → λκ, γ → λγ at λ = 1 (how a halo's mass moves a galaxy's lensing);
 * ``angle``: γ → γ e^{2iφ} at φ = 0, radians (how a halo's position turns its shear).
@@ -48,7 +50,8 @@ class InformationCheck:
 
     @property
     def ratio(self) -> np.ndarray:
-        """E[s²] / E[−H]: 1 for the simulator's density; < 1 posterior too narrow."""
+        """E[s²] / E[−H]: 1 for the simulator's density; the factor by which the scatter of the
+        estimates exceeds the posterior's variance (> 1: posteriors too narrow)."""
         return self.fisher_score / self.fisher_curvature
 
 
