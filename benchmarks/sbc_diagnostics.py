@@ -566,8 +566,9 @@ def photoz(run_path: str, realisations: int | None) -> None:
           "is the approximation's)")  # fmt: skip
 
 
-#: (κ, |g|) cells of ``information``: outside, next to and inside a critical curve
-INFO_CELLS = ((0.1, 0.05), (0.3, 0.3), (0.5, 0.65), (0.5, 0.8), (0.5, 0.9), (0.5, 0.94),
+#: (κ, |g|) cells of ``information``: outside, next to and inside a critical curve, off the
+#: boundaries of the likelihood's rules (|g| 0.6 and 0.8, where ln p jumps slightly)
+INFO_CELLS = ((0.1, 0.05), (0.3, 0.3), (0.5, 0.65), (0.5, 0.82), (0.5, 0.9), (0.5, 0.94),
               (0.5, 0.96), (0.5, 0.97), (0.5, 1.03), (0.5, 1.1), (0.5, 1.3),
               (0.7, 2.0))  # fmt: skip
 
