@@ -133,9 +133,9 @@ def closed_form(e1, e2, g1, g2, a, sigma_int2, sigma_n2):
 #: the closed form is used where √q σ_n < U_CLOSED, q = min(|g|², 1/|g|²) (its error then
 #: ≲ 1e-3 per galaxy); elsewhere Gauss–Hermite of order ORDERS[k], k the number of
 #: Q_STEPS that q exceeds: nearer a critical curve the integrand varies faster (measured by the
-#: information equality, bayeswl.analysis.information: at |g| = 0.97 order 8 gave a Fisher
-#: information 3.8× the score's variance and a mean score 49 standard errors from 0, order 64
-#: 0.95 and 0.8; at 0.94 order 32 0.99 and 0.5)
+#: information equality, bayeswl.analysis.information: at |g| = 0.97 order 8 gave a score
+#: variance 3.8× order 64's, E[s²]/E[−H] 0.83 and a mean score 49 standard errors from 0; order
+#: 64 0.95 and 0.8 se; at 0.94 order 32 0.99 and 0.5 se)
 U_CLOSED = 0.012
 Q_STEPS = (0.36, 0.6, 0.9)
 ORDERS = (4, 8, 32, 64)
