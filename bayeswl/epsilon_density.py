@@ -42,6 +42,7 @@ import math
 import numpy as np
 
 from ._numba import njit
+from .noise import quadrature_chunks
 
 LOG_2PI = math.log(2.0 * math.pi)
 
@@ -234,10 +235,7 @@ def log_density(eps, gamma, one_minus_kappa, sigma_int: float, sigma_n=0.0) -> n
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.asarray(closed_form(e1, e2, g1, g2, a, si2, sn2), dtype=float)
         which = method(g1, g2, a, np.sqrt(sn2))
-        for code in range(1, len(ORDERS) + 1):
-            idx = np.flatnonzero(which == code)
-            step = max(1, 2**22 // ORDERS[code - 1] ** 2)  # memory: nodes × galaxies per call
-            for i in range(0, idx.size, step):
-                j = idx[i : i + step]
-                out[j] = _quadrature(e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], code)
+        nodes = {code: n * n for code, n in enumerate(ORDERS, start=1)}
+        for code, j in quadrature_chunks(which, nodes):
+            out[j] = _quadrature(e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], code)
     return np.where(np.isfinite(out), out, -np.inf).reshape(shape)

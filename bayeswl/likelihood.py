@@ -147,6 +147,7 @@ class ShearLikelihood:
         sn = np.broadcast_to(np.asarray(self.sigma_noise, dtype=float), self.x.shape)
         self.noisy = self.form == "exact" and bool(np.any(sn > 0))
         self.epsilon = self.ellipticity == "epsilon"
+        self._sel_table = None  # the selection of noisy ε shapes (set below where one applies)
         if self.epsilon:
             if self.form != "exact" or np.ndim(self.sigma) != 0:
                 raise BayeswlInputError(
@@ -180,8 +181,6 @@ class ShearLikelihood:
         else:
             self.log_norm = log_normalisation(self.sigma, self.e, self.form)
         self._gal = None
-        if not hasattr(self, "_sel_table"):
-            self._sel_table = None
         if self.beta_weights is not None:
             self._expand_to_nodes()
         self._step = chunk_size(self._e1.size)

@@ -409,6 +409,22 @@ def _gauss_hermite(e1, e2, g1, g2, a, mu1, mu2, l11, l21, l22, sigma_int2, sigma
     return _lse(vals) + const
 
 
+#: node evaluations × galaxies per call of a numpy quadrature (memory: ~8 bytes each, a few
+#: arrays of this size at once)
+QUADRATURE_BATCH = 2**22
+
+
+def quadrature_chunks(which: np.ndarray, nodes_per_code: dict[int, int]):
+    """(code, galaxy indices) of the galaxies that ``which`` assigns each rule, in chunks of at
+    most QUADRATURE_BATCH / nodes galaxies (the numpy references evaluate every node of every
+    galaxy of a call at once)."""
+    for code, nodes in nodes_per_code.items():
+        idx = np.flatnonzero(which == code)
+        step = max(1, QUADRATURE_BATCH // nodes)
+        for i in range(0, idx.size, step):
+            yield code, idx[i : i + step]
+
+
 def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndarray:
     """ln p(χ_obs | κ, γ) of the noise convolution, per galaxy (numpy; arrays broadcast).
 
@@ -432,12 +448,10 @@ def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndar
         ratio, add = analytic_parts(s1, s2, m11, m12, m21, m22, g1, g2, a, si2, sn2)
         out = 0.5 * np.log(ratio) + add - math.log(2.0 * math.pi * si2) - log_trunc
         which = method((g1 * g1 + g2 * g2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2)
-        for code in range(1, 6):
-            idx = np.flatnonzero(which == code)
-            step = max(1, 2**21 // ORDERS[min(code - 1, 2)] ** 2)  # memory: nodes × galaxies
-            for i in range(0, idx.size, step):
-                j = idx[i : i + step]
-                out[j] = quadrature_log_density(
-                    e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], log_trunc, code
-                )
+        nodes = {1: ORDERS[0] ** 2, 2: ORDERS[1] ** 2, 3: EDGE_ORDER * EDGE_ORDER_PHI,
+                 4: 2 * ORDERS[1] ** 2, 5: 2 * ORDERS[2] ** 2}  # fmt: skip
+        for code, j in quadrature_chunks(which, nodes):
+            out[j] = quadrature_log_density(
+                e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], log_trunc, code
+            )
     return np.where(np.isfinite(out), out, -np.inf).reshape(shape)

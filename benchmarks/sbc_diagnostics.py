@@ -578,9 +578,11 @@ def _information_one(job: tuple[str, float, float, int, int]) -> tuple:
 
     pin_threads()
     run_path, kappa, gabs, draws, seed = job
-    space, like, _, _ = task_problem(load_run(run_path), 0)
-    task, table = task_catalogue(load_run(run_path), 0)
-    field = field_from_dict(task_payload(load_run(run_path), task)["field"], source=run_path)
+    run = load_run(run_path)
+    task, table = task_catalogue(run, 0)  # the likelihood's σ_int and σ_n as a fit sees them
+    space = ModelSpace(run.model_config(task.model, table.meta["truth"]))
+    like = build_likelihood(space, table)
+    field = field_from_dict(task_payload(run, task)["field"], source=run.source)
     sn = float(np.median(np.broadcast_to(like.sigma_noise, like.x.shape)))
     r = information_check(space, kappa, gabs * (1 - kappa) * np.exp(0.7j), field.galaxies,
                           field.contaminants, sigma_int=float(like.sigma), sigma_noise=sn,

@@ -93,6 +93,7 @@ def test_epsilon_likelihood_divides_by_the_mixed_selection(monkeypatch):
     from bayeswl.simulate import simulate
 
     from .test_epsilon_density import _epsilon_field, _epsilon_model
+    from .test_redshifts import assert_mixture_on_both_paths
 
     t = simulate(_epsilon_field(pixel_noise=0.05, noise_form="gaussian"), 3)
     space = _epsilon_model()
@@ -108,9 +109,4 @@ def test_epsilon_likelihood_divides_by_the_mixed_selection(monkeypatch):
            for b in nodes.T]  # fmt: skip
     want = float(np.sum(np.logaddexp(np.log(0.4) + dens[0], np.log(0.6) + dens[1])
                         - np.log(0.4 * sel[0] + 0.6 * sel[1])))  # fmt: skip
-    for compiled in (True, False):
-        monkeypatch.setattr(lk, "USE_COMPILED", compiled)
-        cls = lk.CompiledLikelihood if compiled else lk.ShearLikelihood
-        mix = cls(space, point.x, point.y, point.e, nodes, point.sigma, None,
-                  point.sigma_noise, "epsilon", w)  # fmt: skip
-        assert abs(float(mix.batch(theta)[0]) - want) < 1e-6 * abs(want)
+    assert_mixture_on_both_paths(monkeypatch, space, point, nodes, w, "epsilon", theta, want)
