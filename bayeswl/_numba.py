@@ -3,11 +3,21 @@
 Compiled kernels are plain Python functions of scalars and arrays; :func:`njit` compiles them
 with numba's on-disk cache (a second process loads them instead of recompiling) or returns them
 unchanged when numba is missing, in which case bayeswl uses its numpy paths and says so once.
+
+numba keys a cached kernel by the stamp of the file that defines it, but a kernel freezes what
+it inlines from other modules (noise.py's quadrature rules in likelihood.py's kernels, say):
+changing only those would load a stale kernel. At import, :func:`clear_stale_kernel_cache`
+therefore compares a hash of every kernel module and of the package modules they import with
+the one stored beside the cache, and removes the package's cached kernels when it differs.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import re
 import warnings
+from pathlib import Path
 
 try:
     import numba
@@ -20,6 +30,66 @@ except Exception:  # pragma: no cover - exercised by the fallback test (numba hi
     )
 
 HAVE_NUMBA = numba is not None
+
+#: where the fingerprint of the kernel sources is kept, beside numba's in-tree cache files
+STAMP_NAME = "numba_kernels.sha256"
+_RELATIVE_IMPORT = re.compile(r"^\s*from\s+(\.+)([\w.]*)\s+import\s+(.+)$", re.MULTILINE)
+
+
+def _imported_modules(path: Path, root: Path) -> set[Path]:
+    """Package modules that ``path`` imports relatively (``from .x import y`` and
+    ``from . import x``), as files under ``root``."""
+    out = set()
+    for dots, name, what in _RELATIVE_IMPORT.findall(path.read_text(encoding="utf-8")):
+        base = path.parent
+        for _ in range(len(dots) - 1):
+            base = base.parent
+        stems = [name] if name else [w.strip(" ()") for w in what.split(",")]
+        for stem in stems:
+            target = base.joinpath(*stem.split("."))
+            for cand in (target.with_suffix(".py"), target / "__init__.py"):
+                if cand.is_file() and root in cand.parents:
+                    out.add(cand)
+    return out
+
+
+def kernel_fingerprint(root: Path) -> str:
+    """sha256 over the text of every module under ``root`` that compiles kernels (imports
+    ``_numba``) and of the package modules those import (what a kernel can inline)."""
+    kernels = {p for p in root.rglob("*.py") if "_numba import" in p.read_text(encoding="utf-8")}
+    files = set(kernels)
+    for p in kernels:
+        files |= _imported_modules(p, root)
+    h = hashlib.sha256()
+    for p in sorted(files):
+        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def clear_stale_kernel_cache(root: Path) -> bool:
+    """Remove numba's cached kernels (``__pycache__/*.nbi``, ``*.nbc``) under ``root`` when
+    :func:`kernel_fingerprint` differs from the one stored with them, and store the new one.
+    Returns whether it removed anything. A read-only install (numba then caches in the user's
+    directory, keyed by the installed files' stamps, which a reinstall renews) is left alone."""
+    stamp = root / "__pycache__" / STAMP_NAME
+    try:
+        fp = kernel_fingerprint(root)
+        if stamp.is_file() and stamp.read_text() == fp:
+            return False
+        stale = [p for p in root.rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc")]
+        for p in stale:
+            p.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        tmp = stamp.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(fp)
+        tmp.replace(stamp)
+        return bool(stale)
+    except OSError:
+        return False
+
+
+if HAVE_NUMBA:
+    clear_stale_kernel_cache(Path(__file__).resolve().parent)
 
 #: Reassociation and FMA contraction let LLVM vectorise sums over galaxies (with numpy's error
 #: model, below: numba's default checks every division for zero, a branch that stops

@@ -40,12 +40,23 @@ def shear_profile(
     ``n_bins`` logarithmic radial bins from ``r_min`` to ``r_max`` (default: the farthest
     galaxy), with errors, the χ² of each to zero and its chance probability; with ``model_g``
     (complex reduced shear per galaxy) also the model's binned ⟨g_t⟩, and with
-    ``model_g_draws`` (S, N) (the model at S posterior draws) its central 68% band."""
+    ``model_g_draws`` (S, N) (the model at S posterior draws) its central 68% band.
+
+    A χ with |χ| ≥ 1 (a noisy shape a catalogue with ``unmeasurable: keep`` holds: the fit
+    convolves it with its noise) has no ε and is left out of the bins; ``n_outside`` counts them.
+    """
     x0, y0 = centre
+    chi = np.asarray(chi, dtype=complex)
+    inside = np.abs(chi) < 1.0
+    n_outside = int(np.sum(~inside))
+    if n_outside:
+        x, y, chi = x[inside], y[inside], chi[inside]
+        model_g = None if model_g is None else model_g[inside]
+        model_g_draws = None if model_g_draws is None else model_g_draws[:, inside]
     r = np.hypot(x - x0, y - y0)
     r_max = float(r.max()) if r_max is None else r_max
     edges = np.geomspace(max(r_min, 1e-3), max(r_max, r_min * 1.01), n_bins + 1)
-    et, ex = tangential_cross(chi_to_epsilon(np.asarray(chi, dtype=complex)), x, y, x0, y0)
+    et, ex = tangential_cross(chi_to_epsilon(chi), x, y, x0, y0)
     idx = np.digitize(r, edges) - 1
     rows = []
     for b in range(n_bins):
@@ -71,7 +82,7 @@ def shear_profile(
             lo, hi = np.percentile(dt.mean(axis=1), [16, 84])
             row["model_g_t_68"] = [float(lo), float(hi)]
         rows.append(row)
-    out = {"centre": [float(x0), float(y0)], "bins": rows}
+    out = {"centre": [float(x0), float(y0)], "bins": rows, "n_outside": n_outside}
     for comp in ("t", "x"):
         chi2 = float(sum((b[f"g_{comp}"] / b[f"g_{comp}_err"]) ** 2 for b in rows))
         out[f"chi2_{comp}"] = chi2

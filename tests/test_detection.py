@@ -68,6 +68,22 @@ def test_shear_profile_of_round_sources_is_the_reduced_shear(table):
     assert np.allclose(epsilon_to_chi(g[weak]), chi[weak])  # χ of a round source is χ(g)
 
 
+def test_shear_profile_leaves_out_shapes_outside_the_unit_circle(table):
+    """A noisy χ with |χ| ≥ 1 (kept for the fit by ``unmeasurable: keep``) has no ε: the
+    profile of a catalogue with three of them appended equals the profile without them, bin for
+    bin (no NaN bin), and counts them."""
+    x, y = np.asarray(table["x"]), np.asarray(table["y"])
+    chi = np.asarray(table["e1"]) + 1j * np.asarray(table["e2"])
+    g = np.asarray(table["g1"]) + 1j * np.asarray(table["g2"])
+    ref = shear_profile(x, y, chi, (0.0, 0.0), model_g=g, r_max=150.0)
+    far = np.array([40.0, -60.0, 90.0])
+    bad = np.array([1.2, 1.05j, -0.7 - 0.9j])
+    got = shear_profile(np.r_[x, far], np.r_[y, far], np.r_[chi, bad], (0.0, 0.0),
+                        model_g=np.r_[g, bad], r_max=150.0)  # fmt: skip
+    assert ref["n_outside"] == 0 and got["n_outside"] == 3
+    assert got["bins"] == ref["bins"] and got["chi2_t"] == ref["chi2_t"]
+
+
 @pytest.fixture(scope="module")
 def fits(table):
     out = {}
