@@ -5,7 +5,7 @@ with numba's on-disk cache (a second process loads them instead of recompiling) 
 unchanged when numba is missing, in which case bayeswl uses its numpy paths and says so once.
 
 numba keys a cached kernel by the stamp of the file that defines it, but a kernel freezes what
-it inlines from other modules (noise.py's quadrature rules in likelihood.py's kernels, say):
+it inlines from other modules (noise.py's quadrature rules in shape_kernels.py's kernels, say):
 changing only those would load a stale kernel. At import, :func:`clear_stale_kernel_cache`
 therefore compares a hash of every kernel module and of the package modules they import with
 the one stored beside the cache, and removes the package's cached kernels when it differs.

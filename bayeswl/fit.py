@@ -16,7 +16,8 @@ from .config import ModelConfig, SamplerSpec, pydantic_validate, queue_for_live_
 from .errors import BayeswlInputError
 from .estimators import estimates
 from .fileio import sha256_of, write_text_atomic
-from .likelihood import PriorTransform, build_likelihood, shape_error_column
+from .likelihood import PriorTransform, build_likelihood
+from .likelihood_inputs import shape_error_column
 from .model import ModelSpace
 from .polish import polish_maximum
 from .results import FitResult, write_result

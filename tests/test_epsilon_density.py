@@ -9,6 +9,7 @@ import pytest
 
 from bayeswl import epsilon_density as ed
 from bayeswl import likelihood as lk
+from bayeswl import likelihood_inputs
 from bayeswl.config import field_from_dict, load_field, model_from_dict, read_yaml
 from bayeswl.errors import BayeswlInputError
 from bayeswl.lensing import (
@@ -161,10 +162,10 @@ def test_weights_give_the_noise_part_of_a_total_sigma():
     total = np.array([0.26, 0.26 * (1 + 1e-12), 0.3, 0.5])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sn = lk.noise_from_total(total, SI, source="cat")
+        sn = likelihood_inputs.noise_from_total(total, SI, source="cat")
     assert np.allclose(sn, np.sqrt(np.maximum(total**2 - SI**2, 0)), rtol=1e-12, atol=1e-7)
     with pytest.warns(UserWarning, match="below likelihood.sigma_int = 0.26"):
-        assert lk.noise_from_total(np.array([0.2, 0.3]), SI, source="cat")[0] == 0.0
+        assert likelihood_inputs.noise_from_total(np.array([0.2, 0.3]), SI, source="cat")[0] == 0.0
 
 
 def test_survey_round_trip_of_an_epsilon_catalogue():

@@ -10,6 +10,7 @@ import pytest
 from astropy.table import Table
 
 from bayeswl import likelihood as lk
+from bayeswl import shape_kernels
 from bayeswl.config import load_field, load_model, model_from_dict
 from bayeswl.errors import BayeswlInputError
 from bayeswl.lensing import (
@@ -225,7 +226,7 @@ def test_exact_form_at_and_near_the_critical_curve():
     if lk.USE_COMPILED:
         out = np.empty(1)
         ones, zeros = np.ones((1, 2)), np.zeros((1, 2))
-        lk.shape_loglike_exact(
+        shape_kernels.shape_loglike_exact(
             zeros, ones, zeros, e.real.copy(), e.imag.copy(), root, np.ones(2), np.ones(2), 0.0,
             out,
         )  # fmt: skip
@@ -238,7 +239,7 @@ def test_exact_reduction_blocks_that_underflow_fall_back_to_logarithms():
     factor ~1e-44, so a block of them underflows the running product; the kernel must then
     take logarithms galaxy by galaxy and agree with the numpy per-galaxy sum of ln L."""
     rng = np.random.default_rng(3)
-    n = 3 * lk.BLOCK + 5
+    n = 3 * shape_kernels.BLOCK + 5
     e = 0.3 * rng.uniform(-1, 1, n) + 0.3j * rng.uniform(-1, 1, n)
     e1, e2 = e.real.copy(), e.imag.copy()
     root = np.sqrt(1 - np.abs(e) ** 2)
@@ -248,7 +249,7 @@ def test_exact_reduction_blocks_that_underflow_fall_back_to_logarithms():
     kappa = np.zeros((2, n))
     inv_s2 = np.full(n, 1 / 0.3**2)
     out = np.empty(2)
-    lk.shape_loglike_exact(kappa, g1, g2, e1, e2, root, np.ones(n), inv_s2, 0.0, out)
+    shape_kernels.shape_loglike_exact(kappa, g1, g2, e1, e2, root, np.ones(n), inv_s2, 0.0, out)
     n1, n2, den = transform_components(e1, e2, g1, g2, 1.0, -1.0)
     expected = -0.5 * np.sum(inv_s2 * (n1**2 + n2**2) / den**2, axis=1) + np.sum(
         delens_log_jacobian(e1, e2, root, g1, g2, 1.0, den), axis=1
@@ -356,14 +357,14 @@ def test_compiled_kernels_are_reused_from_numba_cache(tmp_path):
     code = (
         "import numpy as np\n"
         "from bayeswl.config import load_field, load_model\n"
-        "from bayeswl import likelihood as lk\n"
+        "from bayeswl import likelihood as lk, shape_kernels\n"
         "from bayeswl.model import ModelSpace\n"
         "from bayeswl.profiles import nfw\n"
         "from bayeswl.simulate import simulate\n"
         f"cat = simulate(load_field('{REPO}/runs/fields/baseline.yaml'), 0)\n"
         f"space = ModelSpace(load_model('{REPO}/models/nfw_main_sub.yaml'))\n"
         "lk.build_likelihood(space, cat).batch(space.transform(np.full((2, 8), 0.4)))\n"
-        "s = [lk.shape_loglike_exact.stats, nfw.nfw_kernel.stats]\n"
+        "s = [shape_kernels.shape_loglike_exact.stats, nfw.nfw_kernel.stats]\n"
         "print(sum(sum(x.cache_hits.values()) for x in s),"
         " sum(sum(x.cache_misses.values()) for x in s))\n"
     )
