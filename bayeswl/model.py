@@ -97,6 +97,16 @@ class ModelSpace:
     def ndim(self) -> int:
         return len(self.names)
 
+    def prior_cdf(self, v: np.ndarray) -> dict[str, np.ndarray]:
+        """The prior CDF at points v (K, D) of every free parameter with a one-dimensional
+        prior (not a circle's x and y), (K,) each: for truths drawn from the prior, uniform."""
+        v = np.atleast_2d(v)
+        return {
+            b.targets[0]: np.asarray(b.prior.cdf(v[:, b.cols[0]]), dtype=float)
+            for b in self._blocks
+            if len(b.cols) == 1 and hasattr(b.prior, "cdf")
+        }
+
     @cached_property
     def geometry(self) -> LensGeometry:
         return LensGeometry(self.config.z_lens, make_cosmology(self.config.cosmology))

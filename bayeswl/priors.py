@@ -74,6 +74,9 @@ class Gaussian(Prior):
     def log_density(self, v):
         return stats.norm.logpdf(v[:, 0], self.mu, self.sigma)
 
+    def cdf(self, v):
+        return special.ndtr((np.asarray(v) - self.mu) / self.sigma)
+
 
 @dataclass(frozen=True)
 class Uniform(Prior):

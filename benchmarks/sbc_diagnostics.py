@@ -8,6 +8,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py missed RUN DIR
     .venv/bin/python benchmarks/sbc_diagnostics.py photoz RUN [--realisations N]
     .venv/bin/python benchmarks/sbc_diagnostics.py information RUN [--draws 100000]
+    .venv/bin/python benchmarks/sbc_diagnostics.py prior RUN DIR
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -66,6 +67,12 @@ to and inside a critical curve), shapes drawn by the run's simulator and scored 
 likelihood; E[s²]/E[−H] per lens direction is 1 and the mean score 0 for a likelihood that is
 the simulator's density, and > 1 where the posterior it gives is too narrow (< 1, too wide).
 
+``prior`` sets every finished fit's coverage beside the coverage its prior would give on the
+same truths (:func:`bayeswl.analysis.calibration.prior_control`): a parameter the data barely
+constrain (a sub-halo's concentration) has PITs close to the truths' prior CDFs, so a shortfall
+in its coverage that the prior shares belongs to the draw of truths; the paired difference has
+mean 0 for calibrated posteriors and a much smaller error than the binomial one there.
+
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
 started from 64 draws of the fit's own weighted samples, and prints, per parameter, the
@@ -92,6 +99,7 @@ from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
 from bayeswl.analysis.calibration import (  # noqa: E402
     pit,
     position_variance_ratios,
+    prior_control,
     sbc_summary,
     sbc_verdict,
 )
@@ -609,6 +617,34 @@ def information(run_path: str, draws: int) -> None:
               f"{z[0]:+6.1f}       {r.ratio[1]:7.3f} ({x[1]:+5.1f}) {z[1]:+6.1f}")  # fmt: skip
 
 
+def prior(run_path: str, out_dir: str) -> None:
+    run = load_run(run_path)
+    tasks = make_tasks(run)
+    space = ModelSpace(run.model_config(tasks[0].model, {}))
+    store = RunStore(Path(out_dir))
+    done = set(store.done_keys())
+    rows = []
+    for t in tasks:
+        if t.key in done and t.model == tasks[0].model:
+            res = load_result(store.result_path(t.key))
+            rows.append((pit(res.samples["params"], res.weights(), res.truth), res.truth))
+    u = np.array([r[0] for r in rows])
+    cdf = space.prior_cdf(np.array([r[1] for r in rows]))
+    print(
+        f"== {out_dir}: {len(rows)} fits; coverage of the posterior | of the prior on the same "
+        "truths | difference ± paired error (pull; binomial σ); corr(PIT, prior CDF)"
+    )
+    for name, u0 in cdf.items():
+        c = prior_control(u[:, space.names.index(name)], u0)
+        cells = []
+        for lv in (50, 68, 95):
+            x = c[f"coverage_{lv}"]
+            cells.append(f"{lv}%: {x['posterior']:.3f} | {x['prior']:.3f} | "
+                         f"{x['difference']:+.3f} ± {x['error']:.3f} ({x['pull']:+.1f}; "
+                         f"{x['binomial_error']:.3f})")  # fmt: skip
+        print(f"{name:12s} corr {c['correlation']:.2f}  " + "   ".join(cells))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -641,6 +677,9 @@ def main() -> None:
     inf = sub.add_parser("information")
     inf.add_argument("run")
     inf.add_argument("--draws", type=int, default=100_000)
+    po = sub.add_parser("prior")
+    po.add_argument("run")
+    po.add_argument("dir")
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -658,6 +697,8 @@ def main() -> None:
         photoz(a.run, a.realisations)
     elif a.cmd == "information":
         information(a.run, a.draws)
+    elif a.cmd == "prior":
+        prior(a.run, a.dir)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

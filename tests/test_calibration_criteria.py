@@ -5,7 +5,7 @@ posteriors N(μ, s²) with μ = θ + s z, exactly calibrated when the reported w
 import numpy as np
 from scipy import stats
 
-from bayeswl.analysis.calibration import sbc_verdict, variance_ratio
+from bayeswl.analysis.calibration import prior_control, sbc_verdict, variance_ratio
 
 
 def _synthetic(n_fits, n_params, width_factor, seed):
@@ -49,3 +49,34 @@ def test_a_little_too_narrow_everywhere_fails_on_the_mean_coverage():
     assert v["mean_coverage"]["68"]["pull"] < -3.5
     alone = {f.split()[0] for f in v["failures"] if not f.startswith("mean")}
     assert len(alone) < 8  # not every parameter fails alone: the mean catches them all
+
+
+def _weak_data(n_fits, width_factor, seed, noise=10.0):
+    """A conjugate pair where the data say little: θ ~ N(0, 1), one datum y ~ N(θ, noise²); the
+    exact posterior is N(m, v) with v = 1/(1 + 1/noise²), m = v y / noise². Returns the truths'
+    PITs under the posterior reported with ``width_factor`` × √v, and their prior CDFs."""
+    rng = np.random.default_rng(seed)
+    theta = rng.standard_normal(n_fits)
+    y = theta + noise * rng.standard_normal(n_fits)
+    v = 1.0 / (1.0 + 1.0 / noise**2)
+    pits = stats.norm.cdf((theta - v * y / noise**2) / (width_factor * np.sqrt(v)))
+    return pits, stats.norm.cdf(theta)
+
+
+def test_prior_control_of_a_prior_dominated_parameter():
+    """The paired difference of posterior and prior coverage on the same truths: exactly 0 when
+    the posterior is the prior, within its error for the exact posterior, and its error far
+    below the binomial one where the data say little (posterior σ 0.995 × the prior's), so that
+    a posterior 10% too narrow fails it at a size where the plain coverage cannot tell."""
+    u0 = np.random.default_rng(7).uniform(size=300)
+    same = prior_control(u0, u0)
+    assert all(same[f"coverage_{lv}"]["difference"] == 0.0 for lv in (50, 68, 95))
+    u, u0 = _weak_data(4000, 1.0, 8)
+    c = prior_control(u, u0)
+    for lv in (50, 68, 95):
+        x = c[f"coverage_{lv}"]
+        assert abs(x["pull"]) < 3 and x["error"] < 0.6 * x["binomial_error"]
+    u, u0 = _weak_data(300, 0.9, 10)
+    c = prior_control(u, u0)["coverage_68"]
+    assert c["pull"] < -3  # the paired test sees it ...
+    assert abs(c["posterior"] - 0.68) < 2 * c["binomial_error"]  # ... the coverage alone not

@@ -17,7 +17,7 @@ from bayeswl.errors import BayeswlInputError
 from bayeswl.fit import corrected_evidence, fit_catalogue
 from bayeswl.likelihood import PriorTransform, build_likelihood
 from bayeswl.model import ModelSpace
-from bayeswl.priors import Circle, Uniform, uniform_star_probability
+from bayeswl.priors import Circle, LogUniform, Uniform, uniform_star_probability
 from bayeswl.results import load_result
 from bayeswl.sampling import run_nested
 from bayeswl.simulate import simulate
@@ -550,3 +550,17 @@ def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
     own = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
     assert np.array_equal(fast.samples_u, own.samples_u) and np.array_equal(fast.logl, own.logl)
     assert fast.ncall == own.ncall and fast.logz == own.logz
+
+
+def test_prior_cdf_inverts_the_prior_transform():
+    """ModelSpace.prior_cdf at transformed unit-cube points returns those points' coordinates
+    for every one-dimensional prior (Gaussian, uniform, log-uniform), and leaves out a circle's
+    x and y, whose prior is joint."""
+    space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    u = np.random.default_rng(4).uniform(size=(50, space.ndim))
+    cdf = space.prior_cdf(space.transform(u))
+    assert set(cdf) == {"main.x", "main.y", "main.m200", "main.c200", "sub1.m200", "sub1.c200"}
+    for name, c in cdf.items():
+        assert np.allclose(c, u[:, space.names.index(name)], atol=1e-12)
+    lu = LogUniform(1e13, 1e15)
+    assert np.allclose(lu.cdf(lu.ppf(np.array([0.1, 0.7]), 1e13, 1e15)), [0.1, 0.7])

@@ -71,6 +71,41 @@ def sbc_summary(pits: np.ndarray) -> dict:
     return out
 
 
+def prior_control(pits: np.ndarray, prior_cdfs: np.ndarray) -> dict:
+    """The coverage of a parameter's posterior intervals beside that of its prior's, on the
+    same truths: ``pits`` (n,) the truths' posterior CDFs, ``prior_cdfs`` (n,) their prior CDFs.
+
+    A truth drawn from the prior has a uniform prior CDF u₀, as its PIT u is uniform for a
+    calibrated posterior, so both coverages have expectation p. Where the data say little of a
+    parameter (a sub-halo's concentration) u follows u₀, and u's coverage inherits the truth
+    sample's own luck: a shortfall both share is the draw of truths, not the posterior. The
+    per-fit difference of the two coverage indicators has mean 0 for a calibrated posterior and,
+    where u and u₀ agree, a far smaller error than the binomial one: ``pull`` is its mean over its
+    standard error (0 where the two never differ). Per level of :data:`LEVELS`."""
+    u, u0 = np.asarray(pits, float), np.asarray(prior_cdfs, float)
+    ok = np.isfinite(u) & np.isfinite(u0)
+    u, u0 = u[ok], u0[ok]
+    n = u.size
+    out: dict = {"n": n, "correlation": float(np.corrcoef(u, u0)[0, 1]) if n > 2 else math.nan}
+    for p in LEVELS:
+        lo, hi = central_quantiles(p)
+        a = ((u >= lo) & (u <= hi)).astype(float)
+        b = ((u0 >= lo) & (u0 <= hi)).astype(float)
+        d = a - b
+        err = float(d.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+        mean = float(d.mean()) if n else math.nan
+        pull = mean / err if err > 0 else (0.0 if mean == 0 else math.nan)
+        out[f"coverage_{round(100 * p)}"] = {
+            "posterior": float(a.mean()) if n else math.nan,
+            "prior": float(b.mean()) if n else math.nan,
+            "difference": mean,
+            "error": err,
+            "pull": pull,
+            "binomial_error": math.sqrt(p * (1 - p) / n) if n else math.nan,
+        }
+    return out
+
+
 #: the acceptance of a calibration (issues 25 and 26): every coverage within this many binomial
 #: σ, the mean coverage over parameters too, and E[var]/E[err²] of positions within the band
 PULL_LIMIT = 2.0
