@@ -35,7 +35,6 @@ from .profiles import get_profile
 from .regions import Region, parse_region
 from .units import to_value
 
-MACCIO08 = "maccio08"
 #: the largest simulated catalogue (memory: K × N arrays in the likelihood)
 MAX_GALAXIES = 1e6
 #: the largest YAML file read (models, fields, runs, cluster files are a few kB)
@@ -316,10 +315,10 @@ class FieldConfig(_Strict):
         out = {}
         for hs in self.halos:
             vals = dict(hs.values)
-            if hs.concentration_rule == MACCIO08:
-                from .cosmology import maccio08_concentration
-
-                vals["c200"] = float(maccio08_concentration(vals["m200"], h))
+            if hs.concentration_rule:
+                prof = get_profile(hs.profile)
+                c = prof.concentration(hs.concentration_rule, vals[prof.mass_param], h)
+                vals[prof.concentration_param] = float(c)
             out[hs.name] = {"profile": hs.profile, **vals}
         return out
 
@@ -375,11 +374,14 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
         if k == "profile":
             continue
         pname = _param_name(profile, k, raw, source=source, key=key)
-        if pname == "c200" and raw == MACCIO08:
-            rule = MACCIO08
+        if pname == profile.concentration_param and profile.concentration_rule(raw):
+            rule = profile.concentration_rule(raw)
             continue
         values[pname] = to_value(raw, profile.units[pname], key=f"{key}.{k}", source=source)
-    needed = [p for p in profile.params if p not in values and not (p == "c200" and rule)]
+    needed = [
+        p for p in profile.params
+        if p not in values and not (p == profile.concentration_param and rule)
+    ]  # fmt: skip
     if needed:
         raise BayeswlInputError("missing key", source=source, key=f"{key}.{needed[0]}")
     mp = profile.mass_param
@@ -633,7 +635,7 @@ class ModelConfig(_Strict):
             for pname, prior in h.priors.items():
                 d[pname] = prior_text(prior)
             if h.concentration_rule:
-                d["c200"] = h.concentration_rule
+                d[get_profile(h.profile).concentration_param] = h.concentration_rule
             halos[h.name] = d
         out = {
             "name": self.name,
@@ -698,8 +700,8 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
             priors["position"] = prior
             continue
         pname = _param_name(profile, k, raw, source=source, key=key)
-        if pname == "c200" and raw == MACCIO08:
-            rule = MACCIO08
+        if pname == profile.concentration_param and profile.concentration_rule(raw):
+            rule = profile.concentration_rule(raw)
             continue
         prior = parse_prior_with_unit(raw, profile.units[pname], key=f"{key}.{k}", source=source)
         lo, hi = prior.bounds
@@ -719,7 +721,7 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
             "give either position or x and y", source=source, key=f"{key}.position"
         )
     covered = set(priors) | ({"x", "y"} if "position" in priors else set())
-    covered |= {"c200"} if rule else set()
+    covered |= {profile.concentration_param} if rule else set()
     missing = [p for p in profile.params if p not in covered]
     if missing:
         raise BayeswlInputError("missing prior", source=source, key=f"{key}.{missing[0]}")

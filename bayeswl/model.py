@@ -12,7 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .config import MACCIO08, ModelConfig
+from .config import ModelConfig
 from .cosmology import LensGeometry, make_cosmology
 from .errors import BayeswlInputError
 from .lensing import Halo
@@ -82,16 +82,18 @@ class ModelSpace:
             (b.prior, slice(b.cols[0], b.cols[-1] + 1)) for b in blocks if len(b.cols) > 1
         ]
         # what values() returns, precomputed: (name, column) of free parameters, (name, value)
-        # of fixed ones, (name of c200, name of m200) of concentrations from the mass
+        # of fixed ones, (concentration, mass, profile class, rule) of concentrations that a
+        # rule of the profile derives from the mass
         self._free = [
             (t, c) for b in blocks if b.cols for c, t in zip(b.cols, b.targets, strict=True)
         ]
         self._fixed = [(b.targets[0], b.prior.value) for b in blocks if not b.cols]
-        self._derived = [
-            (f"{h.name}.c200", f"{h.name}.m200")
-            for h in self.config.halos
-            if h.concentration_rule == MACCIO08
-        ]
+        self._derived = []
+        for h in self.config.halos:
+            if h.concentration_rule:
+                p = get_profile(h.profile)
+                conc, mass = f"{h.name}.{p.concentration_param}", f"{h.name}.{p.mass_param}"
+                self._derived.append((conc, mass, p, h.concentration_rule))
 
     @property
     def ndim(self) -> int:
@@ -137,14 +139,14 @@ class ModelSpace:
         out: dict[str, np.ndarray] = {t: v[:, c] for t, c in self._free}
         for t, value in self._fixed:
             out[t] = np.full(k, value)
-        for c200, m200 in self._derived:
-            out[c200] = self.geometry.concentration(out[m200])
+        for conc, mass, prof, rule in self._derived:
+            out[conc] = prof.concentration(rule, out[mass], self.geometry.h)
         return out
 
     def free_columns(self, keys: list[str]) -> np.ndarray | None:
         """The columns of a point that :meth:`values` returns for ``keys`` unchanged, or None
         when any of them is fixed or derived (then only :meth:`values` has it)."""
-        derived = {c200 for c200, _ in self._derived}
+        derived = {d[0] for d in self._derived}
         if any(k not in self.names or k in derived for k in keys):
             return None
         return np.array([self.names.index(k) for k in keys])

@@ -10,6 +10,7 @@ import pytest
 
 from bayeswl import likelihood as lk
 from bayeswl.cosmology import LensGeometry, make_cosmology
+from bayeswl.errors import BayeswlInputError
 from bayeswl.profiles import available_profiles, get_profile
 
 GEO = LensGeometry(0.6, make_cosmology(None))
@@ -102,3 +103,36 @@ def test_kappa_gamma_from_potential(name):
     scale = np.abs(kap[0]) + np.abs(gam[0])
     assert np.max(np.abs(0.5 * (pxx + pyy) - kap[0]) / scale) < FD_TOL
     assert np.max(np.abs(0.5 * (pxx - pyy) + 1j * pxy - gam[0]) / scale) < FD_TOL
+
+
+def test_a_concentration_rule_is_the_profiles_own(monkeypatch):
+    """A profile's concentration–mass rule lives in the profile class alone: a profile with a
+    rule of its own (c = 3 + M/10¹⁵ M☉, any h) gives that concentration to a model's derived
+    parameter and to a field's truth, through config and model code that name no rule; a
+    profile without a concentration parameter cannot take one."""
+    from bayeswl.config import field_from_dict, model_from_dict
+    from bayeswl.model import ModelSpace
+    from bayeswl.profiles import base, nfw
+
+    class RuleNFW(nfw.NFW):
+        name = "rule_nfw"
+        concentration_rules = {"linear": lambda m, h: 3.0 + np.asarray(m) / 1e15}
+
+    monkeypatch.setitem(base._REGISTRY, "rule_nfw", RuleNFW)
+    halo = {"profile": "rule_nfw", "x": "fixed(0)", "y": "fixed(0)",
+            "m200": "uniform(1e14, 9e14)", "c200": "linear"}  # fmt: skip
+    space = ModelSpace(model_from_dict({"name": "m", "z_lens": 0.3, "halos": {"h": halo}},
+                                       source="m"))  # fmt: skip
+    assert space.names == ["h.m200"]
+    v = space.values(np.array([[2e14], [6e14]]))
+    assert np.allclose(v["h.c200"], [3.2, 3.6], rtol=1e-15)
+    assert space.config.to_dict()["halos"]["h"]["c200"] == "linear"
+    field = {"name": "f", "seed": 1, "z_lens": 0.3,
+             "halos": {"h": {"profile": "rule_nfw", "x": 0, "y": 0, "m200": 5e14,
+                             "concentration": "linear"}},
+             "galaxies": {"density": 1, "field_size": 60}}  # fmt: skip
+    assert field_from_dict(field, source="f").truth()["h"]["c200"] == pytest.approx(3.5)
+    with pytest.raises(BayeswlInputError, match="c200"):
+        model_from_dict({"name": "m", "z_lens": 0.3,
+                         "halos": {"h": {"profile": "sis", "x": 0, "y": 0, "m200": 1e14,
+                                         "c200": "maccio08"}}}, source="m")  # fmt: skip

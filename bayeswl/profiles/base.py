@@ -46,6 +46,12 @@ class HaloProfile(ABC):
     family: ClassVar[str]
     #: The parameter that sets the halo's mass (M200c, M_sun): mass ratios, c(M), reports.
     mass_param: ClassVar[str] = "m200"
+    #: The parameter a concentration–mass rule may set instead of a value or prior
+    #: (``c200: maccio08`` in YAML), or None for a profile without a concentration (SIS, SIE).
+    concentration_param: ClassVar[str | None] = None
+    #: The rules it accepts, by YAML name: ``rule(mass [M_sun], h)`` → concentration, where h is
+    #: H0 / (100 km/s/Mpc) of the cosmology.
+    concentration_rules: ClassVar[Mapping[str, Callable]] = {}
     #: The compiled kernel, or None (then models with this profile use the numpy likelihood):
     #: ``kernel(pp, consts, x, y, aux, kappa, g1, g2)`` *adds* κ and γ for β = 1 of K parameter
     #: sets at N galaxies to the (K, N) arrays ``kappa``, ``g1``, ``g2``. ``pp`` (K, P) holds
@@ -53,6 +59,17 @@ class HaloProfile(ABC):
     #: :meth:`kernel_aux`. It derives scales with the same plain-arithmetic helpers as the numpy
     #: path (e.g. ``nfw_scale_values``). Wrap it in staticmethod.
     kernel: ClassVar[Callable | None] = None
+
+    @classmethod
+    def concentration_rule(cls, raw: object) -> str | None:
+        """The rule a YAML value of :attr:`concentration_param` names, or None (a number or
+        a prior)."""
+        return raw if isinstance(raw, str) and raw in cls.concentration_rules else None
+
+    @classmethod
+    def concentration(cls, rule: str, mass: np.ndarray | float, h: float) -> np.ndarray:
+        """The concentration that rule ``rule`` gives a halo of ``mass`` [M_sun]."""
+        return np.asarray(cls.concentration_rules[rule](mass, h))
 
     @abstractmethod
     def kappa_gamma(

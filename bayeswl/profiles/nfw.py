@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._numba import njit
-from ..cosmology import LensGeometry, r200_from
+from ..cosmology import LensGeometry, maccio08_concentration, r200_from
 from . import _nfw_radial as radial
 from ._nfw_radial import nfw_F, nfw_f, nfw_h  # noqa: F401  (the radial functions, re-exported)
 from .base import (
@@ -122,6 +122,8 @@ class NFW(HaloProfile):
     name = "nfw"
     family = "nfw"
     params = ("x", "y", "m200", "c200")
+    concentration_param = "c200"
+    concentration_rules = {"maccio08": maccio08_concentration}
     example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0}
     units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": ""}
     bounds = {

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._numba import njit
+from ..cosmology import maccio08_concentration
 from . import _nfw_radial as radial
 from .base import HaloProfile, batch_params, offsets, register, rotate
 from .nfw import _constants, halo_row_scales, nfw_f_h, nfw_potential_dimless, nfw_scales
@@ -75,6 +76,8 @@ class PseudoEllipticalNFW(HaloProfile):
     name = "pe_nfw"
     family = "nfw"
     params = ("x", "y", "m200", "c200", "ellipticity", "angle")
+    concentration_param = "c200"
+    concentration_rules = {"maccio08": maccio08_concentration}
     example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0, "ellipticity": 0.2, "angle": 30.0}
     units = {
         "x": "arcsec",
