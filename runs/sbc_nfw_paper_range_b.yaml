@@ -1,6 +1,6 @@
 # A second, independent draw of runs/sbc_nfw_paper_range.yaml: the same model, priors and
 # settings with another seed (2601) and 400 realisations, to tell a shortfall of seed 2501's 200
-# truths from chance (docs/calibration.md, "The paper-range shortfall, measured against
+# truths from chance (docs/history/calibration-log.md, "The paper-range shortfall, measured against
 # importance-sampled posteriors").
 name: sbc_nfw_paper_range_b
 seed: 2601

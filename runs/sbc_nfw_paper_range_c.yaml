@@ -1,0 +1,16 @@
+# A third, independent draw of runs/sbc_nfw_paper_range.yaml (seed 2701, 400 realisations): the
+# same model, priors and settings, to tell the ~1 point 95% shortfall of seeds 2501 and 2601
+# from chance, with the prior control of each set of truths (docs/calibration.md).
+name: sbc_nfw_paper_range_c
+seed: 2701
+field: fields/baseline.yaml
+calibration: {truths: prior}
+configs: {noise_pz: {}}
+realisations: 400
+models: [../models/nfw_main_sub.yaml]
+model_overrides:
+  name: nfw_main_sub_paper_range
+  halos:
+    main: {m200: uniform(1e14, 8e14)}
+    sub1: {m200: uniform(1e13, 8e13)}
+  likelihood: {z_source: per_galaxy}
