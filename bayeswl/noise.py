@@ -29,9 +29,9 @@ prior and the back-mapped noise, of mean σ_int² C⁻¹ χ_s* and covariance σ
 where p_s is cut), Gauss–Legendre over a polar box about χ_obs in ε coordinates of the image
 plane, where the integrand is smooth up to the circle; near a critical curve (|g| ≥ 0.8),
 multiple importance sampling of two proposals that do not depend on the de-lensed shape.
-Measured against brute-force integration (tests/test_noise.py, docs/history/calibration-log.md): |Δ ln p|
-≤ 3e-3 per galaxy for |g| ≤ 0.45, ≲ 0.03 up to |g| = 0.75, and ≲ 0.2 (typically 0.03) next to
-a critical curve, where few galaxies lie.
+Measured against brute-force integration (tests/test_noise.py,
+docs/history/calibration-log.md): |Δ ln p| ≤ 3e-3 per galaxy for |g| ≤ 0.45, ≲ 0.03 up to
+|g| = 0.75, and ≲ 0.2 (typically 0.03) next to a critical curve, where few galaxies lie.
 
 Everything here is plain arithmetic on scalars or arrays, so that the numpy path
 (:func:`log_density`) and the compiled kernel (:mod:`bayeswl.likelihood`) share the formulas.

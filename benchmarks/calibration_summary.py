@@ -86,7 +86,9 @@ def main(dirs: list[str]) -> None:
                       f"{c['error']:.3f} (pull {c['pull']:+.1f}; binomial n = fits "
                       f"{c['pull_binomial_n_fits']:+.1f})")  # fmt: skip
             for name, r in verdict["variance_ratios"].items():
-                print(f"   SBC {name:10s} E[var]/E[err^2] {r['ratio']:.3f} ± {r['error']:.3f}")
+                z = sbc["mean_squared_z"][name]
+                print(f"   SBC {name:10s} E[var]/E[err^2] {r['ratio']:.3f} ± {r['error']:.3f}; "
+                      f"fit by fit E[err^2/var] {z['value']:.3f} ± {z['error']:.3f}")  # fmt: skip
             print("   SBC verdict: " + ("PASS" if verdict["passes"] else
                                        "FAIL: " + "; ".join(verdict["failures"])))  # fmt: skip
         for other, c in a["profile_comparison"].items():

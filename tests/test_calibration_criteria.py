@@ -5,7 +5,12 @@ posteriors N(μ, s²) with μ = θ + s z, exactly calibrated when the reported w
 import numpy as np
 from scipy import stats
 
-from bayeswl.analysis.calibration import prior_control, sbc_verdict, variance_ratio
+from bayeswl.analysis.calibration import (
+    mean_squared_z,
+    prior_control,
+    sbc_verdict,
+    variance_ratio,
+)
 
 
 def _synthetic(n_fits, n_params, width_factor, seed):
@@ -80,3 +85,19 @@ def test_prior_control_of_a_prior_dominated_parameter():
     c = prior_control(u, u0)["coverage_68"]
     assert c["pull"] < -3  # the paired test sees it ...
     assert abs(c["posterior"] - 0.68) < 2 * c["binomial_error"]  # ... the coverage alone not
+
+
+def test_mean_squared_z_is_one_for_calibrated_posteriors_of_any_width():
+    """E[(mean − truth)²/var] is 1 for calibrated posteriors whatever their widths (here σ
+    spread over a factor 100 across fits, where E[var]/E[err²] is dominated by the widest), and
+    1/f² for posteriors reported f × too narrow; its error is far below the ratio's."""
+    rng = np.random.default_rng(12)
+    n = 2000
+    s = np.exp(rng.uniform(np.log(0.1), np.log(10.0), n))
+    theta = rng.standard_normal(n)
+    mu = theta + s * rng.standard_normal(n)
+    z = mean_squared_z(mu, s, theta)
+    r = variance_ratio(mu, s, theta)
+    assert abs(z["value"] - 1.0) < 3 * z["error"] and z["error"] < 0.5 * r["error"]
+    z = mean_squared_z(mu, 0.8 * s, theta)
+    assert abs(z["value"] - 1 / 0.64) < 3 * z["error"]

@@ -135,8 +135,8 @@ def test_noisy_likelihood_ratio_against_the_noise_free_control():
     """Sampler-free, on realistic catalogues (runs/sbc_nfw_noise_pz_paper_range.yaml: noise 0.05,
     Smail p(z), |e| >= 1 kept): over its first 16 realisations 2[ln L(max) − ln L(truth)] of the
     noise-convolved likelihood has a mean within 2.5 of its noise-free control on the same
-    truths (docs/history/calibration-log.md, 60 realisations: 9.72 against 9.61; the old source-plane
-    treatment 13.52), and no catalogue beyond χ²₈'s 99.9% point (26.1)."""
+    truths (docs/history/calibration-log.md, 60 realisations: 9.72 against 9.61; the old
+    source-plane treatment 13.52), and no catalogue beyond χ²₈'s 99.9% point (26.1)."""
     import sys
 
     from scipy import stats
@@ -157,8 +157,8 @@ def test_shipped_posteriors_agree_with_their_importance_sampled_reference(tmp_pa
     its first 8 realisations): re-weighted by importance sampling from a widened, heavy-tailed
     proposal (benchmarks/sbc_diagnostics.py importance), each fit with reliable weights (Pareto
     k < 0.7) has σ(fit)/σ(reference) within 0.8–1.25 in every parameter, and the median over
-    fits and parameters within 0.95–1.05 (docs/history/calibration-log.md, 550 fits: median 0.99–1.01 per
-    parameter, 10–90% 0.91–1.10)."""
+    fits and parameters within 0.95–1.05 (docs/history/calibration-log.md, 550 fits: median
+    0.99–1.01 per parameter, 10–90% 0.91–1.10)."""
     import sys
 
     from bayeswl.batch.driver import run_batch

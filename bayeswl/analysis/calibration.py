@@ -129,6 +129,24 @@ def variance_ratio(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> di
     return {"ratio": float(r), "error": float(math.sqrt(max(var, 0.0))), "n": n}
 
 
+def mean_squared_z(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> dict:
+    """E[(posterior mean − truth)² / posterior variance] over fits, with its standard error.
+
+    For truths drawn from the prior and calibrated posteriors it is 1 exactly, whatever the
+    posteriors' shape: for each catalogue the posterior expectation of (θ − mean)² is the
+    posterior variance. It is the fit-by-fit form of :func:`variance_ratio` (which weights the
+    fits by their variance, so that a few low-mass halos with wide posteriors dominate it);
+    > 1 means posteriors too narrow."""
+    v = np.asarray(sds, float) ** 2
+    e2 = (np.asarray(means, float) - np.asarray(truths, float)) ** 2
+    ok = np.isfinite(v) & np.isfinite(e2) & (v > 0)
+    z2 = e2[ok] / v[ok]
+    n = z2.size
+    if n < 2:
+        return {"value": math.nan, "error": math.nan, "n": n}
+    return {"value": float(z2.mean()), "error": float(z2.std(ddof=1) / math.sqrt(n)), "n": n}
+
+
 def position_variance_ratios(
     names: list[str], means: np.ndarray, sds: np.ndarray, truths: np.ndarray
 ) -> dict[str, dict]:

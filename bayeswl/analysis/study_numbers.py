@@ -18,7 +18,14 @@ from ..estimators import ESTIMATORS
 from ..profiles import get_profile
 from ..results import load_result
 from .bias import combine_configs, fit_bias_models, mean_and_error
-from .calibration import coverage, pit, position_variance_ratios, sbc_summary, sbc_verdict
+from .calibration import (
+    coverage,
+    mean_squared_z,
+    pit,
+    position_variance_ratios,
+    sbc_summary,
+    sbc_verdict,
+)
 from .evidence import bayes_factor
 from .forecast import BULLETICITY, clusters_needed, error_in_mean
 from .offsets import DIRECTIONS, posterior_offsets
@@ -244,14 +251,20 @@ def _sbc(rows) -> dict:
     """
     names = list(rows[0]["pit"]) if rows else []
     pits = {n: np.array([r["pit"].get(n, math.nan) for r in rows]) for n in names}
-    ratios = position_variance_ratios(
-        names, [[r["moments"][n][0] for n in names] for r in rows],
-        [[r["moments"][n][1] for n in names] for r in rows],
-        [[r["truth_vector"][n] for n in names] for r in rows],
-    )  # fmt: skip
+    means, sds, truths = (
+        np.array([[r["moments"][n][0] for n in names] for r in rows]),
+        np.array([[r["moments"][n][1] for n in names] for r in rows]),
+        np.array([[r["truth_vector"][n] for n in names] for r in rows]),
+    )
+    ratios = position_variance_ratios(names, means, sds, truths)
     return {
         "prior_draws": bool(rows) and all(r["calibration_run"] for r in rows),
         "parameters": {n: sbc_summary(u) for n, u in pits.items()},
+        "mean_squared_z": {
+            n: mean_squared_z(means[:, j], sds[:, j], truths[:, j]) for j, n in enumerate(names)
+        }
+        if rows
+        else {},  # fmt: skip
         "verdict": sbc_verdict(pits, ratios) if rows else None,
     }
 
