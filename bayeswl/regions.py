@@ -13,7 +13,6 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.path import Path as _PolygonPath
 
 _FORM = re.compile(r"^\s*(circle|polygon)\s*\((.*)\)\s*$")
 
@@ -36,6 +35,9 @@ class PolygonRegion:
     vertices: tuple[tuple[float, float], ...]
 
     def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # imported here: matplotlib takes ~0.2 CPU-s to import, and only polygons need it
+        from matplotlib.path import Path as _PolygonPath
+
         path = _PolygonPath(np.asarray(self.vertices))
         return path.contains_points(np.column_stack([x, y]))
 
