@@ -8,7 +8,9 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py missed RUN DIR
     .venv/bin/python benchmarks/sbc_diagnostics.py photoz RUN [--realisations N]
     .venv/bin/python benchmarks/sbc_diagnostics.py information RUN [--draws 100000]
-    .venv/bin/python benchmarks/sbc_diagnostics.py prior RUN DIR
+    .venv/bin/python benchmarks/sbc_diagnostics.py prior RUN DIR [--realisations N]
+    .venv/bin/python benchmarks/sbc_diagnostics.py refit RUN DIR --sampler '{walks: 100}'
+        [--every 10] [--realisations N]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -72,6 +74,13 @@ same truths (:func:`bayeswl.analysis.calibration.prior_control`): a parameter th
 constrain (a sub-halo's concentration) has PITs close to the truths' prior CDFs, so a shortfall
 in its coverage that the prior shares belongs to the draw of truths; the paired difference has
 mean 0 for calibrated posteriors and a much smaller error than the binomial one there.
+
+``refit`` fits every ``--every``-th finished realisation of a run again (the same catalogue and
+sampler seed) with other sampler settings, and prints per parameter the paired ratio of
+posterior σ (new / stored, mean ± error over the fits), the 95% coverage and E[err²/var] of
+both on the subset, and the parameter-mean 68% and 95% coverage of both: a strided subset is an
+unbiased SBC sample, so this measures what more sampler effort does to the run's posteriors on
+the same catalogues at a fraction of a new run's cost.
 
 ``mcmc`` re-samples the posterior of every finished fit of a run directory with a stretch-move
 ensemble (64 walkers, ``--steps`` steps, the first fifth dropped; ``fit_settings.stretch_mcmc``)
@@ -617,8 +626,10 @@ def information(run_path: str, draws: int) -> None:
               f"{z[0]:+6.1f}       {r.ratio[1]:7.3f} ({x[1]:+5.1f}) {z[1]:+6.1f}")  # fmt: skip
 
 
-def prior(run_path: str, out_dir: str) -> None:
+def prior(run_path: str, out_dir: str, realisations: int | None) -> None:
     run = load_run(run_path)
+    if realisations:  # a run resumed with --realisations N holds more than its file's count
+        run = run.shrink(realisations=realisations)
     tasks = make_tasks(run)
     space = ModelSpace(run.model_config(tasks[0].model, {}))
     store = RunStore(Path(out_dir))
@@ -643,6 +654,63 @@ def prior(run_path: str, out_dir: str) -> None:
                          f"{x['difference']:+.3f} ± {x['error']:.3f} ({x['pull']:+.1f}; "
                          f"{x['binomial_error']:.3f})")  # fmt: skip
         print(f"{name:12s} corr {c['correlation']:.2f}  " + "   ".join(cells))
+
+
+def _refit_one(job: tuple[str, int, int, dict]) -> dict:
+    from bayeswl.config import model_from_dict
+    from bayeswl.fit import fit_catalogue
+
+    pin_threads()
+    run_path, n_real, k, sampler = job
+    run = load_run(run_path).shrink(realisations=n_real)
+    task, table = task_catalogue(run, k)
+    d = run.model_dict(task.model, table.meta["truth"])
+    d["sampler"] = {**d.get("sampler", {}), **sampler}
+    res = fit_catalogue(table, model_from_dict(d, source=f"{run_path} [refit]"),
+                        seed=task.sampler_seed, progress=False)  # fmt: skip
+    return {"pit": pit(res.samples["params"], res.weights(), res.truth),
+            "mean": res.estimates["mean"], "std": res.estimates["std"]}  # fmt: skip
+
+
+def refit(run_path: str, out_dir: str, sampler: dict, every: int, realisations: int | None):
+    run = load_run(run_path)
+    n_real = realisations or run.realisations
+    run = run.shrink(realisations=n_real)
+    tasks = make_tasks(run)
+    store = RunStore(Path(out_dir))
+    done = set(store.done_keys())
+    chosen = [t for t in tasks if t.key in done and t.model == tasks[0].model][::every]
+    stored = [load_result(store.result_path(t.key)) for t in chosen]
+    with ProcessPoolExecutor(2) as pool:
+        new = list(pool.map(_refit_one, [(run_path, n_real, t.realisation, sampler)
+                                         for t in chosen]))  # fmt: skip
+    names = stored[0].param_names
+    truth = np.array([r.truth for r in stored])
+    sides = {
+        "stored": (np.array([pit(r.samples["params"], r.weights(), r.truth) for r in stored]),
+                   np.array([r.estimates["mean"] for r in stored]),
+                   np.array([r.estimates["std"] for r in stored])),
+        "refit": tuple(np.array([r[k] for r in new]) for k in ("pit", "mean", "std")),
+    }  # fmt: skip
+    print(
+        f"== {out_dir}: {len(chosen)} fits (every {every}th) refitted with {sampler}; per "
+        "parameter σ(refit)/σ(stored) mean ± error, 95% coverage and E[err²/var], stored → refit"
+    )
+    inside = {h: (u >= 0.025) & (u <= 0.975) for h, (u, _, _) in sides.items()}
+    for j, n in enumerate(names):
+        ratio = sides["refit"][2][:, j] / sides["stored"][2][:, j]
+        z2 = {
+            h: np.mean(((m[:, j] - truth[:, j]) / sd[:, j]) ** 2) for h, (_, m, sd) in sides.items()
+        }
+        err = ratio.std(ddof=1) / np.sqrt(len(ratio))
+        print(f"  {n:12s} σ ratio {ratio.mean():.3f} ± {err:.3f}"
+              f"   95% {inside['stored'][:, j].mean():.3f} → {inside['refit'][:, j].mean():.3f}"
+              f"   E[err²/var] {z2['stored']:.2f} → {z2['refit']:.2f}")  # fmt: skip
+    c68 = {h: ((u >= 0.16) & (u <= 0.84)).mean() for h, (u, _, _) in sides.items()}
+    print(
+        f"  mean over parameters: 68% {c68['stored']:.3f} → {c68['refit']:.3f}, 95% "
+        f"{inside['stored'].mean():.3f} → {inside['refit'].mean():.3f}"
+    )
 
 
 def main() -> None:
@@ -680,6 +748,14 @@ def main() -> None:
     po = sub.add_parser("prior")
     po.add_argument("run")
     po.add_argument("dir")
+    po.add_argument("--realisations", type=int)
+    rf = sub.add_parser("refit")
+    rf.add_argument("run")
+    rf.add_argument("dir")
+    rf.add_argument("--sampler", type=yaml.safe_load, required=True,
+                    help="sampler settings over the model's (YAML)")  # fmt: skip
+    rf.add_argument("--every", type=int, default=10)
+    rf.add_argument("--realisations", type=int)
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -698,7 +774,9 @@ def main() -> None:
     elif a.cmd == "information":
         information(a.run, a.draws)
     elif a.cmd == "prior":
-        prior(a.run, a.dir)
+        prior(a.run, a.dir, a.realisations)
+    elif a.cmd == "refit":
+        refit(a.run, a.dir, a.sampler, a.every, a.realisations)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -1,4 +1,4 @@
-# A third, independent draw of runs/sbc_nfw_paper_range.yaml (seed 2701, 400 realisations): the
+# A third, independent draw of runs/sbc_nfw_paper_range.yaml (seed 2701, 1400 realisations): the
 # same model, priors and settings, to tell the ~1 point 95% shortfall of seeds 2501 and 2601
 # from chance, with the prior control of each set of truths (docs/calibration.md).
 name: sbc_nfw_paper_range_c
@@ -6,7 +6,7 @@ seed: 2701
 field: fields/baseline.yaml
 calibration: {truths: prior}
 configs: {noise_pz: {}}
-realisations: 400
+realisations: 1400
 models: [../models/nfw_main_sub.yaml]
 model_overrides:
   name: nfw_main_sub_paper_range
