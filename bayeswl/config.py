@@ -374,8 +374,8 @@ def parse_field_halo(name: str, spec: Any, *, source: str) -> HaloSpec:
         if k == "profile":
             continue
         pname = _param_name(profile, k, raw, source=source, key=key)
-        if pname == profile.concentration_param and profile.concentration_rule(raw):
-            rule = profile.concentration_rule(raw)
+        if pname == profile.concentration_param and (named := profile.concentration_rule(raw)):
+            rule = named
             continue
         values[pname] = to_value(raw, profile.units[pname], key=f"{key}.{k}", source=source)
     needed = [
@@ -700,8 +700,8 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
             priors["position"] = prior
             continue
         pname = _param_name(profile, k, raw, source=source, key=key)
-        if pname == profile.concentration_param and profile.concentration_rule(raw):
-            rule = profile.concentration_rule(raw)
+        if pname == profile.concentration_param and (named := profile.concentration_rule(raw)):
+            rule = named
             continue
         prior = parse_prior_with_unit(raw, profile.units[pname], key=f"{key}.{k}", source=source)
         lo, hi = prior.bounds

@@ -152,11 +152,28 @@ def task_problem(run: RunSpec, realisation: int):
     return space, like, truth_vector(space.names, table.meta["truth"]), task.key
 
 
+def finished_tasks(run: RunSpec, out_dir: str) -> list:
+    """Tasks of the run's first model with a result in ``out_dir`` (a run resumed with
+    ``--realisations N`` needs ``run.shrink(realisations=N)`` to list all of them)."""
+    tasks = make_tasks(run)
+    done = set(RunStore(Path(out_dir)).done_keys())
+    return [t for t in tasks if t.key in done and t.model == tasks[0].model]
+
+
 def finished_realisations(run_path: str, out_dir: str) -> list[int]:
     """Realisations of the run's first configuration and model with a result in ``out_dir``."""
-    run = load_run(run_path)
-    done = set(RunStore(Path(out_dir)).done_keys())
-    return [t.realisation for t in make_tasks(run) if t.key in done]
+    return [t.realisation for t in finished_tasks(load_run(run_path), out_dir)]
+
+
+def fit_with_sampler(run_path: str, table, task, model: dict, sampler: dict, label: str):
+    """Fit ``table`` with the model mapping ``model`` under ``sampler`` settings over its own
+    and the task's sampler seed (the stored fit's, so ``{}`` repeats it bit for bit)."""
+    from bayeswl.config import model_from_dict
+    from bayeswl.fit import fit_catalogue
+
+    model = {**model, "sampler": {**model.get("sampler", {}), **sampler}}
+    config = model_from_dict(model, source=f"{run_path} [{label}]")
+    return fit_catalogue(table, config, seed=task.sampler_seed, progress=False)
 
 
 def fit_problem(run_path: str, out_dir: str, k: int):
@@ -254,9 +271,6 @@ def _pair_one(job: tuple[str, int, list[str], bool, dict]) -> dict:
 def _pair_dynesty(run_path: str, k: int, pair: list[str], sampler: dict) -> np.ndarray:
     """PITs of the pair from the run's sampler on the model with every other parameter fixed at
     the truth of realisation k."""
-    from bayeswl.config import model_from_dict
-    from bayeswl.fit import fit_catalogue
-
     run = load_run(run_path)
     task, table = task_catalogue(run, k)
     d = run.model_dict(task.model, table.meta["truth"])
@@ -273,9 +287,7 @@ def _pair_dynesty(run_path: str, k: int, pair: list[str], sampler: dict) -> np.n
             ):
                 h[par] = float(t[hname][par])
     d["statements"] = []
-    d["sampler"] = {**d.get("sampler", {}), **sampler}
-    model = model_from_dict(d, source=f"{run_path} [pair {','.join(pair)}]")
-    res = fit_catalogue(table, model, seed=task.sampler_seed, progress=False)
+    res = fit_with_sampler(run_path, table, task, d, sampler, f"pair {','.join(pair)}")
     return pit(res.samples["params"], res.weights(), res.truth)
 
 
@@ -630,15 +642,12 @@ def prior(run_path: str, out_dir: str, realisations: int | None) -> None:
     run = load_run(run_path)
     if realisations:  # a run resumed with --realisations N holds more than its file's count
         run = run.shrink(realisations=realisations)
-    tasks = make_tasks(run)
-    space = ModelSpace(run.model_config(tasks[0].model, {}))
+    space = ModelSpace(run.model_config(make_tasks(run)[0].model, {}))
     store = RunStore(Path(out_dir))
-    done = set(store.done_keys())
     rows = []
-    for t in tasks:
-        if t.key in done and t.model == tasks[0].model:
-            res = load_result(store.result_path(t.key))
-            rows.append((pit(res.samples["params"], res.weights(), res.truth), res.truth))
+    for t in finished_tasks(run, out_dir):
+        res = load_result(store.result_path(t.key))
+        rows.append((pit(res.samples["params"], res.weights(), res.truth), res.truth))
     u = np.array([r[0] for r in rows])
     cdf = space.prior_cdf(np.array([r[1] for r in rows]))
     print(
@@ -657,17 +666,12 @@ def prior(run_path: str, out_dir: str, realisations: int | None) -> None:
 
 
 def _refit_one(job: tuple[str, int, int, dict]) -> dict:
-    from bayeswl.config import model_from_dict
-    from bayeswl.fit import fit_catalogue
-
     pin_threads()
     run_path, n_real, k, sampler = job
     run = load_run(run_path).shrink(realisations=n_real)
     task, table = task_catalogue(run, k)
-    d = run.model_dict(task.model, table.meta["truth"])
-    d["sampler"] = {**d.get("sampler", {}), **sampler}
-    res = fit_catalogue(table, model_from_dict(d, source=f"{run_path} [refit]"),
-                        seed=task.sampler_seed, progress=False)  # fmt: skip
+    model = run.model_dict(task.model, table.meta["truth"])
+    res = fit_with_sampler(run_path, table, task, model, sampler, "refit")
     return {"pit": pit(res.samples["params"], res.weights(), res.truth),
             "mean": res.estimates["mean"], "std": res.estimates["std"]}  # fmt: skip
 
@@ -676,10 +680,8 @@ def refit(run_path: str, out_dir: str, sampler: dict, every: int, realisations: 
     run = load_run(run_path)
     n_real = realisations or run.realisations
     run = run.shrink(realisations=n_real)
-    tasks = make_tasks(run)
+    chosen = finished_tasks(run, out_dir)[::every]
     store = RunStore(Path(out_dir))
-    done = set(store.done_keys())
-    chosen = [t for t in tasks if t.key in done and t.model == tasks[0].model][::every]
     stored = [load_result(store.result_path(t.key)) for t in chosen]
     with ProcessPoolExecutor(2) as pool:
         new = list(pool.map(_refit_one, [(run_path, n_real, t.realisation, sampler)
