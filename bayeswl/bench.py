@@ -11,6 +11,10 @@
   dynesty's point-by-point random walk and with the numpy likelihood.
 * batch: fits per hour of a shrunk study with 1 and 2 workers (their ratio), then a sample of
   every study of the paper run on 2 workers and scaled to its grid: hours for the whole grid.
+* startup: CPU-s of fresh processes against a bare ``python -c pass`` run beside them:
+  ``bayeswl --help``, ``import bayeswl.fit``, and a fit's start-up (imports, reading the
+  catalogue, building the likelihood, loading the compiled kernels at its first batch), with
+  the in-process split of the last and the marginal cost of each heavy dependency.
 
 Timings are medians of repeats; no number here is asserted by a test.
 """
@@ -384,12 +388,106 @@ def bench_batch(quick: bool) -> dict:
     return out
 
 
+#: a fit's start-up as ``bayeswl fit`` does it, up to the sampler's first batch; prints its
+#: phases' CPU-s as JSON (process_time, so the interpreter's own start is not in "imports")
+_STARTUP_CHILD = """
+import json, sys, time
+t0 = time.process_time()
+import numpy as np
+from bayeswl.catalogue import read_catalogue
+from bayeswl.config import load_model
+from bayeswl.fit import fit_catalogue  # noqa: F401  (the CLI's import)
+from bayeswl.likelihood import build_likelihood
+from bayeswl.model import ModelSpace
+t1 = time.process_time()
+table = read_catalogue(sys.argv[1])
+t2 = time.process_time()
+space = ModelSpace(load_model(sys.argv[2]))
+like = build_likelihood(space, table)
+t3 = time.process_time()
+u = np.random.default_rng(0).uniform(size=(64, space.ndim))
+like.batch(space.transform(u))  # loads the compiled prior transform and likelihood kernels
+t4 = time.process_time()
+like.batch(space.transform(u))
+t5 = time.process_time()
+print(json.dumps({"imports": t1 - t0, "catalogue": t2 - t1, "model_and_likelihood": t3 - t2,
+                  "kernel_loading": (t4 - t3) - (t5 - t4)}))
+"""
+
+#: heavy dependencies of a fit, each imported alone: its CPU-s above ``python -c pass``
+_DEPENDENCIES = (
+    "numpy", "numba", "scipy.special", "scipy.stats", "astropy.units", "astropy.table",
+    "astropy.cosmology", "h5py", "pydantic", "dynesty",
+)  # fmt: skip
+
+
+def _child_cpu(args: list[str]) -> tuple[float, str]:
+    """CPU-s (user + system) of one child process, and what it printed."""
+    import resource
+    import subprocess
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, out
+
+
+def bench_startup(quick: bool) -> dict:
+    """Start-up CPU-s of fresh processes, medians of interleaved repeats, ratios to ``python -c
+    pass``; the fit's start-up on the baseline catalogue and model (issue 28's front door)."""
+    import sys
+    import tempfile
+
+    from .catalogue import write_catalogue
+    from .config import load_field
+    from .simulate import simulate
+
+    py = sys.executable
+    reps = 3 if quick else 7
+    with tempfile.TemporaryDirectory() as tmp:
+        cat = Path(tmp) / "baseline.fits"
+        write_catalogue(simulate(load_field(shipped("runs/fields/baseline.yaml")), 0), cat)
+        model = str(shipped("models/nfw_main_sub.yaml"))
+        commands = {
+            "python_pass": [py, "-c", "pass"],
+            "help": [py, "-c", "import sys; from bayeswl.cli import main; sys.argv[0] = 'bayeswl'; "
+                     "main(['--help'])"],
+            "import_fit": [py, "-c", "import bayeswl.fit"],
+            "fit_startup": [py, "-c", _STARTUP_CHILD, str(cat), model],
+        }  # fmt: skip
+        commands.update({f"import {m}": [py, "-c", f"import {m}"] for m in _DEPENDENCIES})
+        _child_cpu(commands["fit_startup"])  # kernels compiled into the cache, not timed
+        cpu: dict[str, list[float]] = {k: [] for k in commands}
+        phases = []
+        for _ in range(reps):  # interleaved: the ratios are robust to noisy neighbours
+            for k, args in commands.items():
+                t, out = _child_cpu(args)
+                cpu[k].append(t)
+                if k == "fit_startup":
+                    phases.append(json.loads(out))
+    med = {k: float(np.median(v)) for k, v in cpu.items()}
+    base = med["python_pass"]
+    res = {
+        "repeats": reps,
+        "cpu_s_python_pass": base,
+        **{f"cpu_s_{k}": med[k] for k in ("help", "import_fit", "fit_startup")},
+        **{f"ratio_{k}_vs_pass": med[k] / base for k in ("help", "import_fit", "fit_startup")},
+        "fit_startup_phases_cpu_s": {
+            k: float(np.median([p[k] for p in phases])) for k in phases[0]
+        },
+        "dependency_cpu_s_above_pass": {m: med[f"import {m}"] - base for m in _DEPENDENCIES},
+    }
+    return res
+
+
 BENCHES = {
     "physics": bench_physics,
     "likelihood": bench_likelihood,
     "fit": bench_fit,
     "models": bench_models,
     "batch": bench_batch,
+    "startup": bench_startup,
 }
 
 

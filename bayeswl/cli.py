@@ -460,12 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the simulated field")  # fmt: skip
     s.set_defaults(func=_cmd_make_survey_example)
 
-    s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch")
+    s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch, startup")
     s.add_argument(
         "which",
         nargs="?",
         default="all",
-        choices=["all", "physics", "likelihood", "models", "fit", "batch"],
+        choices=["all", "physics", "likelihood", "models", "fit", "batch", "startup"],
         help="which benchmark (default: all)",
     )
     s.add_argument("--json", action="store_true", help="print JSON instead of text")

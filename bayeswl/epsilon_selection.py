@@ -24,7 +24,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy import stats
 
 from ._numba import njit
 from .epsilon_density import lens_map
@@ -42,6 +41,8 @@ def inside_probability(r: np.ndarray, sigma_n: float) -> np.ndarray:
     r = np.asarray(r, dtype=float)
     if sigma_n <= 0:
         return (r < 1.0).astype(float)
+    from scipy import stats  # not at import: only noisy ε catalogues build the table
+
     return stats.ncx2.cdf(1.0 / sigma_n**2, 2, r * r / sigma_n**2)
 
 

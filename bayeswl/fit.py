@@ -109,7 +109,7 @@ def fit_catalogue(
         resume = _check_resume(ckpt, fp, resume)
     engine = run_nested
     if settings.engine == "nautilus":  # imported only when used (it loads scikit-learn)
-        from .sampling_nautilus import run_nautilus as engine
+        from .sampling.nautilus_engine import run_nautilus as engine
     run = engine(
         loglike,
         PriorTransform(space),

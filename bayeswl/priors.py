@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy import special, stats
+from scipy import special
 
 from ._numba import njit
 from .errors import BayeswlInputError
@@ -72,6 +72,8 @@ class Gaussian(Prior):
         return (self.mu, self.sigma)
 
     def log_density(self, v):
+        from scipy import stats  # not at import: scipy.stats is ~1/4 of a fit's start-up
+
         return stats.norm.logpdf(v[:, 0], self.mu, self.sigma)
 
     def cdf(self, v):
@@ -120,9 +122,13 @@ class LogUniform(Uniform):
         return lo * (hi / lo) ** u
 
     def log_density(self, v):
+        from scipy import stats  # lazily, as Gaussian.log_density
+
         return stats.loguniform.logpdf(v[:, 0], self.lo, self.hi)
 
     def cdf(self, v):
+        from scipy import stats
+
         return stats.loguniform.cdf(np.asarray(v), self.lo, self.hi)
 
 

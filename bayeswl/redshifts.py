@@ -21,15 +21,22 @@ if none). A population alone (no per-galaxy z) gives every galaxy the nodes of n
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from .cosmology import LensGeometry
 
+if TYPE_CHECKING:
+    from scipy import stats
+
 #: p(z) ∝ z² exp[−(z/z*)^1.5] is a generalised gamma with a = 2, c = 1.5; its median is
-#: 1.412 z* (CONVENTIONS: the paper's "1.1412" is a typo).
+#: 1.412 z* (CONVENTIONS: the paper's "1.1412" is a typo). Its CDF is P(a, (z/z*)^c), so the
+#: median is P⁻¹(a, 1/2)^(1/c) (scipy.stats is imported only where a distribution is drawn
+#: from: it is ~1/4 of a fit's start-up).
 SMAIL_A, SMAIL_C = 2.0, 1.5
-SMAIL_MEDIAN_OVER_ZSTAR = float(stats.gengamma(SMAIL_A, SMAIL_C).median())
+SMAIL_MEDIAN_OVER_ZSTAR = float(special.gammaincinv(SMAIL_A, 0.5) ** (1.0 / SMAIL_C))
 
 #: the redshift grid of PDFs built here: 0 to Z_MAX in N_GRID steps (trapezoidal moments)
 Z_MAX = 6.0
@@ -38,6 +45,8 @@ N_GRID = 1201
 
 def smail_distribution(z_med: float) -> stats.rv_continuous:
     """The frozen scipy distribution of p(z) ∝ z² exp[−(z/z*)^1.5] with median ``z_med``."""
+    from scipy import stats
+
     return stats.gengamma(SMAIL_A, SMAIL_C, scale=z_med / SMAIL_MEDIAN_OVER_ZSTAR)
 
 

@@ -9,8 +9,9 @@ of the catalogue, as a shape measurement would leave it out, and counted in the 
 (``n_unmeasurable``); a field with ``galaxies.ellipticity: epsilon`` draws its intrinsic
 shapes, bias and noise in ε, lenses them with the Möbius map, and stores e1, e2 (and
 e1_int, e2_int) as χ with ``meta["ellipticity"] = "epsilon"`` and sigma_e in ε; cluster
-members follow the projected *spherical* NFW of the first halo
-(its M200 and c200).
+members follow the projected mass of the first halo, drawn by its profile
+(:meth:`~bayeswl.profiles.base.HaloProfile.sample_projected`: exact for a spherical NFW, a
+polar grid of κ for any other).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from .lensing import (
     lens_shape,
     total_kappa_gamma,
 )
-from .profiles.nfw import nfw_h, nfw_scales
+from .profiles import get_profile
 from .redshifts import SMAIL_MEDIAN_OVER_ZSTAR, smail_distribution  # noqa: F401 (re-exported)
 
 #: one child stream each; a new ingredient is appended (SeedSequence children are indexed, so
@@ -99,22 +100,19 @@ def observed_shapes(
 def sample_members(
     rng: np.random.Generator, n: int, main: dict, field_size: float, geometry: LensGeometry
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Positions of ``n`` members following the projected NFW of the halo ``main`` (a truth
-    entry: x, y, m200, optional c200), inside the square field of side ``field_size``."""
+    """Positions of ``n`` members following the projected mass of the halo ``main`` (a truth
+    entry: its profile and parameters; :meth:`~bayeswl.profiles.base.HaloProfile.sample_projected`),
+    inside the square field of side ``field_size``."""
     half = field_size / 2.0
     x0, y0 = main["x"], main["y"]
-    c200 = main.get("c200", float(geometry.concentration(main["m200"])))
-    theta_s, _ = nfw_scales(main["m200"], c200, geometry)
+    profile = get_profile(main["profile"])
+    params = {k: v for k, v in main.items() if k != "profile"}
     r_max = np.hypot(half + abs(x0), half + abs(y0))
-    grid = np.concatenate([[0.0], np.geomspace(1e-6, r_max / theta_s, 4000)])
-    cdf = np.concatenate([[0.0], nfw_h(grid[1:])])  # projected mass ∝ h(X), h(0) = 0
-    cdf /= cdf[-1]
     xs, ys = np.empty(0), np.empty(0)
     while xs.size < n:
         m = 2 * (n - xs.size) + 16
-        r = theta_s * np.interp(rng.uniform(size=m), cdf, grid)
-        t = rng.uniform(0.0, 2.0 * np.pi, m)
-        px, py = x0 + r * np.cos(t), y0 + r * np.sin(t)
+        dx, dy = profile.sample_projected(rng, m, params, geometry, r_max)
+        px, py = x0 + dx, y0 + dy
         keep = (np.abs(px) <= half) & (np.abs(py) <= half)
         xs, ys = np.concatenate([xs, px[keep]]), np.concatenate([ys, py[keep]])
     return xs[:n], ys[:n]

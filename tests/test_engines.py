@@ -10,7 +10,7 @@ import pytest
 
 from bayeswl.estimators import normalised_weights, weighted_mean_std
 from bayeswl.sampling import run_nested
-from bayeswl.sampling_nautilus import run_nautilus
+from bayeswl.sampling.nautilus_engine import run_nautilus
 
 SIGMA = 0.04
 CENTRE = np.array([0.5, 0.35])

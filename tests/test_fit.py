@@ -448,7 +448,7 @@ def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run()
     import dynesty.sampler
     import dynesty.utils
 
-    from bayeswl.dynesty_patches import (
+    from bayeswl.sampling.dynesty_patches import (
         FAST_PATHS,
         get_seed_sequence,
         installed,
@@ -488,11 +488,11 @@ def test_dynesty_fast_paths_equal_dynestys_and_are_installed_only_during_a_run()
 def test_patches_are_installed_only_for_the_dynesty_versions_they_were_checked_against(
     monkeypatch,
 ):
-    """A dynesty outside :data:`bayeswl.dynesty_patches.TESTED` (a release after the pin, an
-    unparsable version) runs its own code: nothing is replaced during the block."""
+    """A dynesty outside :data:`bayeswl.sampling.dynesty_patches.TESTED` (a release after the
+    pin, an unparsable version) runs its own code: nothing is replaced during the block."""
     import dynesty.sampler
 
-    import bayeswl.dynesty_patches as patches
+    import bayeswl.sampling.dynesty_patches as patches
 
     assert patches.dynesty_is_tested("3.2.0") and patches.dynesty_is_tested("3.0.1")
     assert not patches.dynesty_is_tested("3.3.0") and not patches.dynesty_is_tested("2.1.4")
@@ -508,13 +508,13 @@ def test_patches_are_installed_only_for_the_dynesty_versions_they_were_checked_a
 
 def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
     """The start points and ellipsoids of a proposal queue drawn in one pass
-    (:func:`bayeswl.dynesty_patches.draw_starts`) are the ones dynesty's ``propose_live`` draws
-    point by point: a two-peak fit (a multi-ellipsoid bound of several ellipsoids) gives the same
-    run to the bit with dynesty proposing every queue itself; a queue that falls back leaves the
-    generator where it was; dynesty's method is back after the run."""
+    (:func:`bayeswl.sampling.dynesty_patches.draw_starts`) are the ones dynesty's
+    ``propose_live`` draws point by point: a two-peak fit (a multi-ellipsoid bound of several
+    ellipsoids) gives the same run to the bit with dynesty proposing every queue itself; a queue
+    that falls back leaves the generator where it was; dynesty's method is back after the run."""
     import dynesty.sampler
 
-    import bayeswl.dynesty_patches as patches
+    import bayeswl.sampling.dynesty_patches as patches
 
     class TwoPeaks:
         @staticmethod

@@ -40,7 +40,7 @@ LAYERS = {
         2,
     ),
     "config": 3,
-    **dict.fromkeys(["model", "dynesty_patches", "sampling", "sampling_nautilus"], 4),
+    **dict.fromkeys(["model", "sampling"], 4),
     **dict.fromkeys(["likelihood", "likelihood_inputs", "simulate", "polish", "results"], 5),
     **dict.fromkeys(["skyproj", "shear_profile"], 6),
     "fit": 7,

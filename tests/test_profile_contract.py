@@ -136,3 +136,42 @@ def test_a_concentration_rule_is_the_profiles_own(monkeypatch):
         model_from_dict({"name": "m", "z_lens": 0.3,
                          "halos": {"h": {"profile": "sis", "x": 0, "y": 0, "m200": 1e14,
                                          "c200": "maccio08"}}}, source="m")  # fmt: skip
+
+
+@pytest.mark.parametrize("name", available_profiles())
+def test_members_follow_the_projected_mass(name):
+    """Members drawn by ``sample_projected`` (a profile's own rule, or the polar-grid default)
+    sit where an independent Cartesian integration of the profile's κ puts its mass: the
+    fractions within r_max/8, r_max/4 and r_max/2 and the quadrupole ⟨cos 2φ⟩, ⟨sin 2φ⟩
+    (the orientation of an elliptical halo) within 4 standard errors of 40,000 draws."""
+    prof = get_profile(name)
+    params = dict(prof.example)
+    r_max = 60.0
+    dx, dy = prof.sample_projected(np.random.default_rng(5), 40_000, params, GEO, r_max)
+    r, phi = np.hypot(dx, dy), np.arctan2(dy, dx)
+    assert np.all(r <= r_max * (1 + 1e-12))
+    # pixels of 0.1″ (no pixel centre on the cusp at r = 0), weights κ × area inside r_max
+    side = (np.arange(1200) + 0.5) * 0.1 - 60.0
+    gx, gy = np.meshgrid(side, side)
+    inside = np.hypot(gx, gy) < r_max
+    gx, gy = gx[inside], gy[inside]
+    kappa, _ = prof.kappa_gamma(gx + params["x"], gy + params["y"], 1.0, GEO, params)
+    w = kappa[0] / kappa[0].sum()
+    gr, gphi = np.hypot(gx, gy), np.arctan2(gy, gx)
+    for frac in (1 / 8, 1 / 4, 1 / 2):
+        p = np.sum(w[gr < frac * r_max])
+        se = np.sqrt(p * (1 - p) / r.size)
+        assert np.mean(r < frac * r_max) == pytest.approx(p, abs=4 * se + 2e-3), frac
+    for f in (np.cos, np.sin):
+        expect = np.sum(w * f(2 * gphi))
+        assert np.mean(f(2 * phi)) == pytest.approx(expect, abs=4 * np.sqrt(0.5 / r.size))
+
+
+def test_members_of_an_sis_are_uniform_in_radius():
+    """κ ∝ 1/r: the projected mass within r grows as r, so radii drawn by the polar-grid
+    default are uniform on [0, r_max] (KS)."""
+    from scipy import stats
+
+    prof = get_profile("sis")
+    dx, dy = prof.sample_projected(np.random.default_rng(2), 20_000, prof.example, GEO, 50.0)
+    assert stats.kstest(np.hypot(dx, dy) / 50.0, "uniform").pvalue > 1e-3

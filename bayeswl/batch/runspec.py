@@ -25,14 +25,13 @@ import numpy as np
 import yaml
 
 from ..config import (
-    SEED_MAX,
     deep_merge,
     field_from_dict,
     fit_queue_to_live_set,
     model_from_dict,
     read_yaml,
 )
-from ..errors import BayeswlInputError
+from ..errors import SEED_MAX, BayeswlInputError
 from ..fileio import safe_name
 from ..model import ModelSpace
 from ..priors import Circle, Fixed, Gaussian, parse_prior

@@ -23,6 +23,8 @@ from ..errors import BayeswlInputError
 #: Positions closer than this to a halo centre [arcsec] are moved out to it, so that singular
 #: profiles (SIS/SIE κ ∝ 1/θ) stay finite when a trial centre lands on a galaxy.
 R_MIN_ARCSEC = 1e-4
+#: the polar grid of :meth:`HaloProfile.sample_projected`: radii and angles
+_MEMBER_RADII, _MEMBER_ANGLES = 400, 72
 
 _REGISTRY: dict[str, type[HaloProfile]] = {}
 _NO_AUX = np.empty(0)
@@ -86,6 +88,39 @@ class HaloProfile(ABC):
         ``params``: a mapping with one array of shape (K,) (or a scalar) per name in
         :attr:`params`.
         """
+
+    def sample_projected(
+        self,
+        rng: np.random.Generator,
+        n: int,
+        params: Mapping[str, float],
+        geometry: LensGeometry,
+        r_max: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` offsets (dx, dy) [arcsec] from the halo's centre drawn in proportion to its
+        projected mass (κ) within ``r_max`` of it: where cluster members sit if they trace the
+        halo's mass. ``params``: one value per name in :attr:`params`.
+
+        This default works for any κ, elliptical ones included: cells of a polar grid about
+        the centre (radii log-spaced from :data:`R_MIN_ARCSEC`, equal angles) drawn with
+        probability κ × area at their area midpoints, then a point uniform in area within each
+        drawn cell; a profile with a closed-form enclosed mass overrides it (NFW)."""
+        x0, y0 = float(params["x"]), float(params["y"])
+        r_edge = np.concatenate([[0.0], np.geomspace(R_MIN_ARCSEC, r_max, _MEMBER_RADII)])
+        phi_edge = np.linspace(0.0, 2.0 * np.pi, _MEMBER_ANGLES + 1)
+        r2_lo, r2_hi = r_edge[:-1] ** 2, r_edge[1:] ** 2
+        rc = np.sqrt(0.5 * (r2_lo + r2_hi))[:, None]
+        pc = 0.5 * (phi_edge[:-1] + phi_edge[1:])[None, :]
+        kappa, _ = self.kappa_gamma(
+            (x0 + rc * np.cos(pc)).ravel(), (y0 + rc * np.sin(pc)).ravel(), 1.0, geometry, params
+        )
+        area = 0.5 * (r2_hi - r2_lo)[:, None] * np.diff(phi_edge)[None, :]
+        w = np.clip(kappa.reshape(area.shape), 0.0, None) * area
+        cell = rng.choice(w.size, size=n, p=(w / w.sum()).ravel())
+        i, j = np.divmod(cell, _MEMBER_ANGLES)
+        r = np.sqrt(r2_lo[i] + rng.uniform(size=n) * (r2_hi[i] - r2_lo[i]))
+        t = phi_edge[j] + rng.uniform(size=n) * (phi_edge[j + 1] - phi_edge[j])
+        return r * np.cos(t), r * np.sin(t)
 
     def kernel_constants(self, geometry: LensGeometry) -> np.ndarray:
         """What :attr:`kernel` reads of the lens geometry (ρ_c, Σ_crit,∞, ...), float64 (C,);

@@ -145,6 +145,19 @@ class NFW(HaloProfile):
 
     kernel = staticmethod(nfw_kernel)
 
+    def sample_projected(self, rng, n, params, geometry, r_max):
+        """Radii by inverting the projected mass within X = r/θ_s, ∝ h(X) (h(0) = 0), on a
+        log grid out to ``r_max``; angles uniform. c200 absent: Macciò et al. (2008)."""
+        m200 = params["m200"]
+        c200 = params.get("c200", float(geometry.concentration(m200)))
+        theta_s, _ = nfw_scales(m200, c200, geometry)
+        grid = np.concatenate([[0.0], np.geomspace(1e-6, r_max / theta_s, 4000)])
+        cdf = np.concatenate([[0.0], nfw_h(grid[1:])])
+        cdf /= cdf[-1]
+        r = theta_s * np.interp(rng.uniform(size=n), cdf, grid)
+        t = rng.uniform(0.0, 2.0 * np.pi, n)
+        return r * np.cos(t), r * np.sin(t)
+
     def kernel_constants(self, geometry):
         return _constants(geometry)
 

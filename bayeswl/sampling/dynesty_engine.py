@@ -1,4 +1,4 @@
-"""Nested sampling with dynesty: the only module that imports it.
+"""Nested sampling with dynesty: the only module, with its patches beside it, that imports it.
 
 :func:`run_nested` takes a picklable log-likelihood with a vectorised ``batch`` method, a picklable
 prior transform, and plain settings, and returns a :class:`NestedRun` of numpy arrays. The nlive
@@ -38,10 +38,10 @@ from dynesty.internal_samplers import (
 )
 from dynesty.utils import get_random_generator
 
-from .config import SamplerSpec
+from ..config import SamplerSpec
+from ..estimators import normalised_weights
+from ..signed_pickle import signing
 from .dynesty_patches import installed as dynesty_patches_installed
-from .estimators import normalised_weights
-from .signed_pickle import signing
 
 #: dynesty's own default number of random-walk steps (used when a spec sets walks: null)
 RWALK_DEFAULT_WALKS = 25

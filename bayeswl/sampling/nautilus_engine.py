@@ -32,9 +32,9 @@ from typing import Any
 import nautilus
 import numpy as np
 
-from .config import SamplerSpec
-from .errors import BayeswlInputError
-from .sampling import NestedRun
+from ..config import SamplerSpec
+from ..errors import BayeswlInputError
+from .dynesty_engine import NestedRun
 
 
 def _identity(u: np.ndarray) -> np.ndarray:

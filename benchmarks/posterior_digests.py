@@ -1,0 +1,100 @@
+"""Digests of the posteriors of a few batch tasks, to show that a change of code that should not
+move any posterior (a refactor, a package split) leaves them the same to the bit.
+
+    python benchmarks/posterior_digests.py            # print this code's digests
+    python benchmarks/posterior_digests.py --record   # store them for this machine
+
+Each task (its run file's first, simulated, fitted as ``bayeswl batch`` fits it) gives a sha256
+over its dead points, log-weights, ln Z and the catalogue it fitted. Digests are exact on one
+machine and one set of library versions only (compiled kernels and BLAS may round differently
+elsewhere, and a nested sampler amplifies one ulp into another walk), so a record is keyed by
+the machine: ``tests/test_posterior_digests.py`` compares with the record of the machine it runs
+on and is skipped where there is none. Record before a change, compare after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+RECORD = REPO / "tests" / "data" / "posterior_digests.json"
+
+#: (run file, realisation): an intrinsic-χ calibration task, an SIS/SIE one, a noisy per-galaxy
+#: p(z) one and an ε survey catalogue read back through its column map (1-11 CPU-s each)
+TASKS = (
+    ("runs/sbc_nfw_paper_range.yaml", 0),
+    ("runs/sbc_sie_main_sub.yaml", 0),
+    ("runs/sbc_nfw_noise_pz_paper_range.yaml", 1),
+    ("runs/sbc_nfw_epsilon_survey_paper_range.yaml", 0),
+)
+
+
+def machine_key() -> str:
+    """The CPU, the Python and the versions of the libraries the posterior's arithmetic uses."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    libs = ", ".join(
+        f"{p} {metadata.version(p)}" for p in ("numpy", "scipy", "numba", "dynesty", "astropy")
+    )
+    return f"{platform.machine()} {cpu}; Python {platform.python_version()}; {libs}"
+
+
+def _digest(*arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def task_digest(run_file: str, realisation: int) -> str:
+    """sha256 of the fit of one batch task (samples, log-weights, ln Z) and of its catalogue."""
+    from bayeswl.batch.runspec import load_run
+    from bayeswl.batch.tasks import execute, make_tasks, task_payload
+
+    run = load_run(REPO / run_file)
+    task = next(t for t in make_tasks(run) if t.realisation == realisation)
+    outcome = execute(task_payload(run, task, keep_catalogue=True))
+    if not outcome["ok"]:
+        raise RuntimeError(f"{run_file} r{realisation}: {outcome.get('error')}")
+    res, table = outcome["result"], outcome["catalogue"]
+    cols = [
+        np.asarray(table[c]) for c in table.colnames if np.asarray(table[c]).dtype.kind in "fiub"
+    ]
+    return _digest(res.samples["params"], res.samples["logwt"], np.array([res.logz]), *cols)
+
+
+def digests() -> dict[str, str]:
+    return {f"{f} r{k}": task_digest(f, k) for f, k in TASKS}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--record", action="store_true", help="store this machine's digests")
+    a = p.parse_args(argv)
+    got = digests()
+    key = machine_key()
+    print(json.dumps({key: got}, indent=2))
+    if a.record:
+        record = json.loads(RECORD.read_text()) if RECORD.exists() else {}
+        record[key] = got
+        RECORD.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+        print(f"recorded in {RECORD}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
