@@ -132,6 +132,7 @@ def fit_catalogue(
         "sampler_engine": run.engine,
         "numpy_version": np.__version__,
         "model_yaml": model.text,
+        "model_json": json.dumps(plain(model.to_dict())),
         "catalogue_path": str(catalogue_path or ""),
         "catalogue_sha256": file_sha256(catalogue_path) if catalogue_path else "",
         "sampler_seed": settings.seed,

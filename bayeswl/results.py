@@ -91,7 +91,8 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
         "provenance",
         "group",
         "attributes: bayeswl_version, dynesty_version, sampler_engine, numpy_version, "
-        "model_yaml, catalogue_path, catalogue_sha256, sampler_seed, catalogue_seed, realisation, "
+        "model_yaml, model_json (the validated model with every default, as data), "
+        "catalogue_path, catalogue_sha256, sampler_seed, catalogue_seed, realisation, "
         "truth_json (every halo of the simulated field), data_json (rows dropped by cause, "
         "calibration, column map, z_lens source), sampler_json, created",
     ),
@@ -129,6 +130,16 @@ class FitResult:
 
     def truth_fields(self) -> dict:
         return json.loads(self.provenance.get("truth_json", "{}") or "{}")
+
+    def model_fields(self) -> dict:
+        """The fitted model as data (its YAML mapping with every default filled in:
+        ``ModelConfig.to_dict``); for files written before ``model_json`` was stored, the
+        mapping of their ``model_yaml`` text."""
+        if self.provenance.get("model_json"):
+            return json.loads(self.provenance["model_json"])
+        import yaml
+
+        return yaml.safe_load(self.provenance.get("model_yaml", "") or "{}") or {}
 
     def weights(self) -> np.ndarray:
         return normalised_weights(self.samples["logwt"])

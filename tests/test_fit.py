@@ -185,6 +185,19 @@ def test_result_file_readable_with_h5py_alone(noisefree_fit):
     assert not list(path.parent.glob(".*.tmp")) and not list(path.parent.glob("*.ckpt"))
 
 
+def test_model_stored_as_data_rebuilds_the_fitted_model(noisefree_fit):
+    """The provenance holds the model as data (``model_json``) beside its YAML text; the data
+    rebuild the same validated model, every default included, without reading YAML."""
+    from bayeswl.config import load_model, model_from_dict
+
+    fitted = load_model(REPO / "models" / "nfw_main_sub_noisefree.yaml")
+    stored = noisefree_fit.model_fields()
+    assert stored == json.loads(json.dumps(fitted.to_dict()))
+    rebuilt = model_from_dict(stored, source="model_json")
+    assert rebuilt.to_dict() == fitted.to_dict()
+    assert rebuilt.free_parameters() == noisefree_fit.param_names
+
+
 def test_arviz_conversion(noisefree_fit):
     import arviz as az
 

@@ -45,7 +45,7 @@ def collect(store) -> list[dict]:
         res = load_result(store.result_path(key))
         config, mass_label, model, real = split_task_key(key)
         truth = res.truth_fields()
-        model_cfg = yaml.safe_load(res.provenance.get("model_yaml", "") or "{}") or {}
+        model_cfg = res.model_fields()
         rows.append(
             {
                 "key": key,

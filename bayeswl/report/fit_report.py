@@ -73,10 +73,9 @@ def _detection(res: FitResult) -> dict | None:
 def _data_rows(res: FitResult) -> list[tuple[str, str]]:
     """Settings that changed a number, from the data side: the lens redshift and where it came
     from, the shape convention and e2 sign, the shape errors used, calibration, dropped rows."""
-    import yaml
 
     data = json.loads(res.provenance.get("data_json") or "{}")
-    model = yaml.safe_load(res.provenance.get("model_yaml") or "{}") or {}
+    model = res.model_fields()
     rows = [("lens redshift z_lens", f"{model.get('z_lens')} (from "
              f"{data.get('z_lens_source') or 'the model file'})")]  # fmt: skip
     cmap = data.get("column_map")

@@ -156,11 +156,12 @@ def settings_rows(results: list, extra: list[tuple[str, str]] = ()) -> list[tupl
     rows: list[tuple[str, str]] = list(extra)
     for res in results:
         name = res.attrs.get("model_name", "")
-        model = yaml.safe_load(res.provenance.get("model_yaml", "") or "{}") or {}
+        model = res.model_fields()
         like = model.get("likelihood") or {}
         sampler = json.loads(res.provenance.get("sampler_json", "{}") or "{}")
         rows.append((f"{name}: likelihood", f"form {res.attrs.get('likelihood_form', '?')}, " +
-                     ", ".join(f"{k} {v}" for k, v in like.items() if k != "form")))  # fmt: skip
+                     ", ".join(f"{k} {v}" for k, v in like.items()
+                               if k != "form" and v not in (None, [], ()))))  # fmt: skip
         keys = ("method", "nlive", "bound", "sample", "walks", "slices", "dlogz", "seed")
         used = ", ".join(f"{k} {sampler[k]}" for k in keys if sampler.get(k) is not None)
         rows.append((f"{name}: sampler (dynesty)", used))
