@@ -177,7 +177,7 @@ def test_report_counts_polish_convergence_from_result_files(tiny_report):
     import h5py
 
     from bayeswl.analysis.study_numbers import polish_summary
-    from bayeswl.report.render import _polish_sentence
+    from bayeswl.report.sections import _polish_sentence
 
     out, paths = tiny_report
     flags = []
@@ -294,7 +294,7 @@ def test_report_warns_when_configurations_disagree():
     """A configuration 6σ off the others (chi2 ≈ 27 for 3 dof, p ≈ 6e-6) is named in a warning;
     configurations that agree within their errors are not."""
     from bayeswl.analysis.study_numbers import disagreeing_configurations
-    from bayeswl.report.render import _delta_section
+    from bayeswl.report.sections import _delta_section
 
     def cell(x, means):
         per = {f"cfg{i}": {"mean": m, "err": 0.5, "n": 30} for i, m in enumerate(means)}

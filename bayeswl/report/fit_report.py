@@ -17,15 +17,14 @@ from ..analysis.modes import posterior_modes
 from ..catalogue import plain
 from ..results import FitResult, load_result
 from . import figures
-from .render import (
+from .sections import (
     CORNER_CAPTION,
     CORNER_CAPTION_NO_TRUTH,
     arviz_summaries,
     arviz_table_blocks,
-    html_page,
-    markdown_page,
     settings_rows,
 )
+from .writers import html_page, markdown_page
 
 
 def build_fit_report(result_path: Path, out: Path) -> dict[str, Path]:
