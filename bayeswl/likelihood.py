@@ -28,12 +28,14 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import get_args
 
 import numpy as np
 
 from . import epsilon_density, epsilon_selection, noise
 from ._numba import HAVE_NUMBA
 from .catalogue import DroppedRowsWarning
+from .config import LikelihoodSpec
 from .errors import BayeswlInputError
 from .lensing import (
     chi_to_epsilon,
@@ -55,8 +57,9 @@ from .shape_kernels import (
     shape_loglike_option7,
 )
 
-#: the likelihood forms a model may ask for (``likelihood.form``)
-FORMS = ("exact", "option7")
+#: the likelihood forms a model may ask for (``likelihood.form``), as the model file's schema
+#: lists them; checked again here for likelihoods built in Python with an explicit ``form``
+FORMS = get_args(LikelihoodSpec.model_fields["form"].annotation)
 
 #: Use the compiled kernels when every profile has one (tests switch it off for the reference).
 USE_COMPILED = HAVE_NUMBA
