@@ -27,13 +27,15 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 RECORD = REPO / "tests" / "data" / "posterior_digests.json"
 
-#: (run file, realisation): an intrinsic-χ calibration task, an SIS/SIE one, a noisy per-galaxy
-#: p(z) one and an ε survey catalogue read back through its column map (1-11 CPU-s each)
+#: (run file, realisation): an intrinsic-χ calibration task, an SIS/SIE one and a noisy
+#: per-galaxy p(z) one. Not the ε survey task (runs/sbc_nfw_epsilon_survey_paper_range.yaml
+#: r0): its ln Z differs in the last bit (3e-14) between two checkouts of the same code on one
+#: machine (the same catalogue to the bit; each checkout repeats its own value), which an exact
+#: digest cannot tolerate; found 2026-12-23, cause not found (an alignment-dependent sum?)
 TASKS = (
     ("runs/sbc_nfw_paper_range.yaml", 0),
     ("runs/sbc_sie_main_sub.yaml", 0),
     ("runs/sbc_nfw_noise_pz_paper_range.yaml", 1),
-    ("runs/sbc_nfw_epsilon_survey_paper_range.yaml", 0),
 )
 
 
