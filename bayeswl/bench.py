@@ -468,7 +468,7 @@ def bench_startup(quick: bool) -> dict:
                     phases.append(json.loads(out))
     med = {k: float(np.median(v)) for k, v in cpu.items()}
     base = med["python_pass"]
-    res = {
+    return {
         "repeats": reps,
         "cpu_s_python_pass": base,
         **{f"cpu_s_{k}": med[k] for k in ("help", "import_fit", "fit_startup")},
@@ -478,7 +478,6 @@ def bench_startup(quick: bool) -> dict:
         },
         "dependency_cpu_s_above_pass": {m: med[f"import {m}"] - base for m in _DEPENDENCIES},
     }
-    return res
 
 
 BENCHES = {

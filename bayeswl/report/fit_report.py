@@ -72,7 +72,6 @@ def _detection(res: FitResult) -> dict | None:
 def _data_rows(res: FitResult) -> list[tuple[str, str]]:
     """Settings that changed a number, from the data side: the lens redshift and where it came
     from, the shape convention and e2 sign, the shape errors used, calibration, dropped rows."""
-
     data = json.loads(res.provenance.get("data_json") or "{}")
     model = res.model_fields()
     rows = [("lens redshift z_lens", f"{model.get('z_lens')} (from "
