@@ -64,6 +64,15 @@ FORMS = get_args(LikelihoodSpec.model_fields["form"].annotation)
 #: Use the compiled kernels when every profile has one (tests switch it off for the reference).
 USE_COMPILED = HAVE_NUMBA
 
+#: A point of the noise-convolved χ form whose ln L, taken with the lower-order rule next to
+#: critical curves (bayeswl.noise.SCREEN_CODE), is more than this below ln L of no lens keeps
+#: that value; every other point is taken at full order. Such a point is at least ~100 nats
+#: below any posterior mass (ln L_max ≥ ln L_no-lens − a few nats wherever the prior allows a
+#: lens as light as the data say), and the lower rule moves a galaxy's ln p by ≲ 0.2, so neither
+#: the posterior nor ln Z changes; prior draws of massive halos, with tens of galaxies near a
+#: critical curve, cost ~6× less (docs/calibration.md, "Screened points").
+SCREEN_MARGIN = 100.0
+
 #: Parameter points evaluated at once at most: a whole walk queue (40 chains) in one call.
 CHUNK = 64
 #: ... and fewer for large catalogues: chunk × N galaxies ≤ this (each of the κ, γ₁, γ₂ arrays of
@@ -118,6 +127,8 @@ class ShearLikelihood:
     #: the mixture Σ_k w_ik p(e_i | β_ik), its redshift marginalised (bayeswl.redshifts)
     beta_weights: np.ndarray | None = None
     log_norm: float = field(init=False)
+    #: ln L below which a noisy χ point keeps its screened value (−∞: no screening)
+    screen_logl: float = field(init=False)
 
     def __post_init__(self):
         if self.form is None:
@@ -179,6 +190,9 @@ class ShearLikelihood:
         if self.beta_weights is not None:
             self._expand_to_nodes()
         self._step = chunk_size(self._e1.size)
+        self.screen_logl = -math.inf
+        if self.noisy and not self.epsilon:
+            self.screen_logl = self.no_lens_logl() - SCREEN_MARGIN
 
     def _expand_to_nodes(self) -> None:
         """Every per-galaxy array becomes one entry per (galaxy, β node); the constants of
@@ -233,14 +247,19 @@ class ShearLikelihood:
     def n_components(self) -> int:
         return 2 * self.e.size
 
-    def galaxy_terms(self, kappa: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    def galaxy_terms(
+        self, kappa: np.ndarray, gamma: np.ndarray, *, screened: bool = False
+    ) -> np.ndarray:
         """The point-dependent terms of each galaxy's ln p, (K, N), for total κ and γ (K, N)
-        (β in); ln L = Σ_i of them + ``log_norm``."""
+        (β in); ln L = Σ_i of them + ``log_norm``. ``screened``: noisy χ galaxies next to a
+        critical curve take the lower-order rule (:data:`SCREEN_MARGIN`)."""
         om = 1.0 - kappa
         if self.epsilon:  # every galaxy's density is whole
             return epsilon_density.log_density(self._eps, gamma, om, float(self.sigma), self._sn)
         if self.noisy:  # log_norm holds the constants of every galaxy's density
-            dens = noise.log_density(self._ec, gamma, om, float(self.sigma), self._sn)
+            top = noise.SCREEN_CODE if screened else noise.TOP_CODE
+            dens = noise.log_density(self._ec, gamma, om, float(self.sigma), self._sn,
+                                     max_code=top)  # fmt: skip
             return dens - self.log_norm / self.x.size
         g1, g2 = gamma.real, gamma.imag
         n1, n2, den = transform_components(self._e1, self._e2, g1, g2, om, -1.0)
@@ -284,7 +303,14 @@ class ShearLikelihood:
                 kappa, gamma = total_kappa_gamma(self.space.halos(t, values=vals), self.x,
                                                  self.y, 1.0, self.space.geometry)  # fmt: skip
                 kappa, gamma = kappa[:, self._gal] * self._beta, gamma[:, self._gal] * self._beta
-            return self._total(self.galaxy_terms(kappa, gamma), kappa, gamma) + self.log_norm
+            screened = self.screen_logl > -math.inf
+            terms = self.galaxy_terms(kappa, gamma, screened=screened)
+            logl = self._total(terms, kappa, gamma) + self.log_norm
+            redo = np.flatnonzero(logl > self.screen_logl) if screened else []
+            if len(redo):  # (points where no rule was lowered get the same value again)
+                k, g = kappa[redo], gamma[redo]
+                logl[redo] = self._total(self.galaxy_terms(k, g), k, g) + self.log_norm
+            return logl
 
     def batch(self, theta: np.ndarray) -> np.ndarray:
         """ln L for K points (K, D) → (K,), in chunks of :func:`chunk_size` points."""
@@ -348,7 +374,7 @@ class CompiledLikelihood(ShearLikelihood):
         if self.noisy:
             shape_loglike_noisy(
                 kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
-                float(self.sigma) ** 2, self._log_trunc, self.log_norm, out,
+                float(self.sigma) ** 2, self._log_trunc, self.log_norm, self.screen_logl, out,
             )  # fmt: skip
             return out
         self._reduce(
@@ -368,13 +394,28 @@ class CompiledLikelihood(ShearLikelihood):
             galaxy_loglike_epsilon(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
                                    float(self.sigma) ** 2, terms)  # fmt: skip
         elif self.noisy:
-            galaxy_loglike_noisy(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
-                                 float(self.sigma) ** 2, self._log_trunc, terms)  # fmt: skip
+            return self._noisy_mixture_chunk(kappa, g1, g2, terms)
         else:
             kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
             kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
         b = self._beta
         return self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
+
+    def _noisy_mixture_chunk(self, kappa, g1, g2, terms) -> np.ndarray:
+        """The mixture's ln L of noisy χ entries: screened first, then the points above
+        :attr:`screen_logl` whose rule was lowered again at full order."""
+        b = self._beta
+        args = (self._e1, self._e2, b, self._sn, float(self.sigma) ** 2, self._log_trunc)
+        reduced = np.zeros(kappa.shape[0], dtype=np.int64)
+        galaxy_loglike_noisy(kappa, g1, g2, *args, noise.SCREEN_CODE, reduced, terms)
+        logl = self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
+        redo = np.flatnonzero((reduced > 0) & (logl > self.screen_logl))
+        if redo.size:
+            k, r1, r2 = (np.ascontiguousarray(v[redo]) for v in (kappa, g1, g2))
+            sub = np.empty(k.shape)
+            galaxy_loglike_noisy(k, r1, r2, *args, noise.TOP_CODE, reduced[redo], sub)
+            logl[redo] = self._total(sub, k * b, (r1 + 1j * r2) * b) + self.log_norm
+        return logl
 
 
 def compiled_available(space: ModelSpace) -> bool:

@@ -60,6 +60,11 @@ U_ANALYTIC = 0.008
 U_ORDER4 = 0.016
 G2_CLOSED = 0.25
 G2_CRITICAL = 0.64
+#: the highest rule :func:`method` assigns, and the rule that stands in for it at a screened
+#: parameter point (bayeswl.likelihood.SCREEN_MARGIN): order ORDERS[1] instead of ORDERS[2]
+#: next to a critical curve, |Δ ln p| ≲ 0.2 per galaxy there (docs/calibration.md)
+TOP_CODE = 5
+SCREEN_CODE = 4
 #: a galaxy within these many σ_n of the unit circle, in χ_obs or χ_s*, takes the edge rule
 EDGE_SIGMAS_OBS = 2.5
 EDGE_SIGMAS_SOURCE = 3.0
@@ -425,13 +430,16 @@ def quadrature_chunks(which: np.ndarray, nodes_per_code: dict[int, int]):
             yield code, idx[i : i + step]
 
 
-def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndarray:
+def log_density(
+    e, gamma, one_minus_kappa, sigma_int: float, sigma_n, *, max_code: int = TOP_CODE
+) -> np.ndarray:
     """ln p(χ_obs | κ, γ) of the noise convolution, per galaxy (numpy; arrays broadcast).
 
     ``e`` complex observed χ, ``gamma`` complex γ (β applied), ``one_minus_kappa`` 1 − κ,
     ``sigma_int`` the source dispersion per component, ``sigma_n`` the noise σ per component
-    (≥ 0; scalar or per galaxy; 0 gives the noise-free exact density). The reference for the
-    compiled kernel; non-finite values are −∞.
+    (≥ 0; scalar or per galaxy; 0 gives the noise-free exact density); ``max_code``
+    :data:`SCREEN_CODE` takes the lower-order rule next to a critical curve (a screened point).
+    The reference for the compiled kernel; non-finite values are −∞.
     """
     e, gamma, a, sn = np.broadcast_arrays(
         np.asarray(e, complex), np.asarray(gamma, complex), one_minus_kappa, sigma_n
@@ -448,6 +456,7 @@ def log_density(e, gamma, one_minus_kappa, sigma_int: float, sigma_n) -> np.ndar
         ratio, add = analytic_parts(s1, s2, m11, m12, m21, m22, g1, g2, a, si2, sn2)
         out = 0.5 * np.log(ratio) + add - math.log(2.0 * math.pi * si2) - log_trunc
         which = method((g1 * g1 + g2 * g2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2)
+        which = np.minimum(which, max_code)
         nodes = {1: ORDERS[0] ** 2, 2: ORDERS[1] ** 2, 3: EDGE_ORDER * EDGE_ORDER_PHI,
                  4: 2 * ORDERS[1] ** 2, 5: 2 * ORDERS[2] ** 2}  # fmt: skip
         for code, j in quadrature_chunks(which, nodes):

@@ -234,55 +234,76 @@ def _noisy_galaxy(e1, e2, b, kappa, g1, g2, sn, sigma_int2):
 
 
 @njit(fast=True)
-def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, log_norm, out):
+def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, log_norm, screen,
+                        out):  # fmt: skip
     """The exact form with image-plane noise (:func:`bayeswl.noise.log_density`, ``sn`` σ_n per
     galaxy) for the K points of κ, γ (K, N): ``log_norm`` plus Σ_i of ln p_i less its constant
-    −ln(2πσ_int²) − ``log_trunc``. Galaxies in blocks of :data:`BLOCK`, as the noise-free
-    kernel: the closed form's ratios multiplied without a branch, one logarithm per block; the
-    few galaxies that need quadrature are taken in a second pass over their block."""
-    n = e1.size
-    const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
+    −ln(2πσ_int²) − ``log_trunc``. A point is first taken with the lower-order rule next to
+    critical curves (:data:`bayeswl.noise.SCREEN_CODE`); where that rule was used and ln L is
+    above ``screen``, the point is taken again with every rule at its full order (``screen``
+    −∞: always at full order, in one pass)."""
     closed_in_block = np.empty(BLOCK, dtype=np.bool_)
     trig = np.empty((2, noise.EDGE_ORDER_PHI))
+    first = noise.SCREEN_CODE if screen > -math.inf else noise.TOP_CODE
     for k in range(kappa.shape[0]):
-        tot = 0.0
-        for blk in range((n + BLOCK - 1) // BLOCK):
-            start = np.uint64(blk * BLOCK)
-            stop = np.uint64(min(blk * BLOCK + BLOCK, n))
-            prod = 1.0
-            nquad = 0
-            for i in range(start, stop):
-                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
-                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
-                )  # fmt: skip
-                prod *= ratio if closed else 1.0
-                tot += add if closed else 0.0
-                nquad += 0 if closed else 1
-                closed_in_block[i - start] = closed
-            if 1.0 / BIG < prod < BIG:
-                tot += 0.5 * math.log(prod)
-                prod = 1.0
-            if nquad == 0 and prod == 1.0:
-                continue
-            for i in range(start, stop):  # quadrature, or logarithms galaxy by galaxy
-                if closed_in_block[i - start] and prod == 1.0:
-                    continue
-                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
-                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
-                )  # fmt: skip
-                if not closed:
-                    which = noise.method(
-                        (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
-                        s1 * s1 + s2 * s2,
-                    )  # fmt: skip
-                    tot += _quadrature_log_density(
-                        e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which,
-                        trig,
-                    ) - const  # fmt: skip
-                elif prod != 1.0:
-                    tot += 0.5 * math.log(ratio)
+        kk, kg1, kg2 = kappa[k], g1[k], g2[k]
+        tot, reduced = _noisy_point(kk, kg1, kg2, e1, e2, beta, sn, sigma_int2, log_trunc, first,
+                                    closed_in_block, trig)  # fmt: skip
+        if reduced and log_norm + tot > screen:
+            tot, reduced = _noisy_point(kk, kg1, kg2, e1, e2, beta, sn, sigma_int2, log_trunc,
+                                        noise.TOP_CODE, closed_in_block, trig)  # fmt: skip
         val = log_norm + tot
         out[k] = val if math.isfinite(val) else -math.inf
+
+
+@njit(inline=True)
+def _noisy_point(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, max_code,
+                 closed_in_block, trig):  # fmt: skip
+    """Σ_i of one point's noisy ln p_i less their constants, with rules up to ``max_code``, and
+    whether a galaxy's rule was lowered to it. Galaxies in blocks of :data:`BLOCK`, as the
+    noise-free kernel: the closed form's ratios multiplied without a branch, one logarithm per
+    block; the few galaxies that need quadrature are taken in a second pass over their block."""
+    n = e1.size
+    const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
+    tot = 0.0
+    reduced = False
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        start = np.uint64(blk * BLOCK)
+        stop = np.uint64(min(blk * BLOCK + BLOCK, n))
+        prod = 1.0
+        nquad = 0
+        for i in range(start, stop):
+            ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                e1[i], e2[i], beta[i], kappa[i], g1[i], g2[i], sn[i], sigma_int2
+            )  # fmt: skip
+            prod *= ratio if closed else 1.0
+            tot += add if closed else 0.0
+            nquad += 0 if closed else 1
+            closed_in_block[i - start] = closed
+        if 1.0 / BIG < prod < BIG:
+            tot += 0.5 * math.log(prod)
+            prod = 1.0
+        if nquad == 0 and prod == 1.0:
+            continue
+        for i in range(start, stop):  # quadrature, or logarithms galaxy by galaxy
+            if closed_in_block[i - start] and prod == 1.0:
+                continue
+            ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                e1[i], e2[i], beta[i], kappa[i], g1[i], g2[i], sn[i], sigma_int2
+            )  # fmt: skip
+            if not closed:
+                which = noise.method(
+                    (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
+                    s1 * s1 + s2 * s2,
+                )  # fmt: skip
+                reduced = reduced or which > max_code
+                tot += _quadrature_log_density(
+                    e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc,
+                    min(which, max_code), trig,
+                ) - const  # fmt: skip
+            elif prod != 1.0:
+                tot += 0.5 * math.log(ratio)
+    return tot, reduced
 
 
 _EPS_GH_T = np.concatenate(epsilon_density.GH_NODES)
@@ -367,9 +388,11 @@ galaxy_loglike_exact = njit(_make_galaxy_kernel(True), fast=True)
 
 
 @njit(fast=True)
-def galaxy_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, out):
+def galaxy_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, max_code,
+                         reduced, out):  # fmt: skip
     """Per-entry terms of the noise-convolved χ density (those of :func:`shape_loglike_noisy`,
-    galaxy by galaxy)."""
+    galaxy by galaxy) with rules up to ``max_code``; ``reduced[k]`` counts point k's entries
+    whose rule was lowered to it."""
     const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
     trig = np.empty((2, noise.EDGE_ORDER_PHI))
     for k in range(kappa.shape[0]):
@@ -384,8 +407,10 @@ def galaxy_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc,
                     (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
                     s1 * s1 + s2 * s2,
                 )  # fmt: skip
+                reduced[k] += which > max_code
                 out[k, i] = _quadrature_log_density(
-                    e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc, which, trig
+                    e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc,
+                    min(which, max_code), trig,
                 ) - const  # fmt: skip
 
 

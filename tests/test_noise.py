@@ -220,3 +220,38 @@ def test_noisy_compiled_equals_numpy(noisy_catalogue):
     far = ok & (np.max(np.abs(gam / (1 - kap)), axis=1) < 0.8)
     assert far.sum() >= 3
     assert np.max(np.abs(a[far] - b[far])) < 1e-6
+
+
+def test_screened_points_lie_far_below_and_keep_the_full_order_rule_elsewhere(noisy_catalogue):
+    """Prior draws whose ln L, with the lower-order rule next to critical curves, is more than
+    SCREEN_MARGIN below no lens keep that value; it differs from the full-order value by no more
+    than the lower rule's stated accuracy (CRITICAL_TOL a lowered galaxy); every other point,
+    the truth included, equals the full-order likelihood to the bit."""
+    space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
+    for compiled in (True, False):
+        like = lk.build_likelihood(space, noisy_catalogue)
+        if compiled and not isinstance(like, lk.CompiledLikelihood):
+            continue
+        if not compiled:
+            like = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, None,
+                                      like.sigma_noise)  # fmt: skip
+        assert like.screen_logl == like.no_lens_logl() - lk.SCREEN_MARGIN
+        full = lk.ShearLikelihood.__new__(type(like))
+        full.__dict__.update(like.__dict__, screen_logl=-math.inf)
+        theta = space.transform(np.random.default_rng(11).uniform(size=(48, space.ndim)))
+        truth = np.array([noisy_catalogue.meta["truth"][n.split(".")[0]][n.split(".")[1]]
+                          for n in space.names])  # fmt: skip
+        theta = np.vstack([theta, truth])
+        a, f = like.batch(theta), full.batch(theta)
+        kap, gam = like.lensing(theta)
+        gabs2 = np.abs(gam / (1 - kap)) ** 2
+        e = like.e[None, :]
+        with np.errstate(all="ignore"):
+            codes = noise.method(gabs2, like._sn[None, :], np.abs(e) ** 2, np.abs(e) ** 2)
+        lowered = np.sum(codes == noise.TOP_CODE, axis=1)
+        kept = a > like.screen_logl
+        assert np.array_equal(a[kept], f[kept]) and kept[-1]
+        screened = ~kept & (lowered > 0) & np.isfinite(f)
+        assert screened.sum() >= 5 and np.any(a[screened] != f[screened])
+        assert np.all(np.abs(a[screened] - f[screened]) <= CRITICAL_TOL * lowered[screened])
+        assert np.all(f[screened] < like.screen_logl + CRITICAL_TOL * lowered[screened])
