@@ -140,6 +140,11 @@ def closed_form(e1, e2, g1, g2, a, sigma_int2, sigma_n2):
 U_CLOSED = 0.012
 Q_STEPS = (0.36, 0.6, 0.9)
 ORDERS = (4, 8, 32, 64)
+#: the highest rule :func:`method` assigns, and the rule that stands in for rules 3 and 4 at a
+#: screened point (bayeswl.likelihood.SCREEN_MARGIN): order 8; against orders 32/64 at
+#: |g| = 0.8–1.1, σ_int 0.26, σ_n 0.05, 400 shapes each: |Δ ln p| ≤ 0.94, mean ≤ 0.004
+TOP_CODE = 4
+SCREEN_CODE = 2
 GH_NODES = tuple(np.polynomial.hermite.hermgauss(n)[0] for n in ORDERS)
 GH_LOGW = tuple(np.log(np.polynomial.hermite.hermgauss(n)[1]) for n in ORDERS)
 #: subtracted from a node's ln integrand outside the unit disk (a select without a branch)
@@ -217,11 +222,14 @@ def _quadrature(e1, e2, g1, g2, a, sigma_int2, sigma_n2, code):
     return out
 
 
-def log_density(eps, gamma, one_minus_kappa, sigma_int: float, sigma_n=0.0) -> np.ndarray:
+def log_density(
+    eps, gamma, one_minus_kappa, sigma_int: float, sigma_n=0.0, *, max_code: int = TOP_CODE
+) -> np.ndarray:
     """ln p(ε_obs | κ, γ) per galaxy (numpy; arrays broadcast): ``eps`` complex observed ε,
     ``gamma`` complex γ (β applied), ``one_minus_kappa`` 1 − κ, ``sigma_int`` the intrinsic σ
     per component in ε, ``sigma_n`` the measurement noise σ per component in ε (≥ 0, scalar or
-    per galaxy; 0 gives the exact noise-free density). The reference for the compiled kernel;
+    per galaxy; 0 gives the exact noise-free density); ``max_code`` :data:`SCREEN_CODE` takes
+    order 8 next to a critical curve (a screened point). The reference for the compiled kernel;
     non-finite values are −∞."""
     eps, gamma, a, sn = np.broadcast_arrays(
         np.asarray(eps, complex), np.asarray(gamma, complex), one_minus_kappa, sigma_n
@@ -234,7 +242,7 @@ def log_density(eps, gamma, one_minus_kappa, sigma_int: float, sigma_n=0.0) -> n
     si2 = float(sigma_int) ** 2
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.asarray(closed_form(e1, e2, g1, g2, a, si2, sn2), dtype=float)
-        which = method(g1, g2, a, np.sqrt(sn2))
+        which = np.minimum(method(g1, g2, a, np.sqrt(sn2)), max_code)
         nodes = {code: n * n for code, n in enumerate(ORDERS, start=1)}
         for code, j in quadrature_chunks(which, nodes):
             out[j] = _quadrature(e1[j], e2[j], g1[j], g2[j], a[j], si2, sn2[j], code)

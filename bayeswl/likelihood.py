@@ -64,13 +64,14 @@ FORMS = get_args(LikelihoodSpec.model_fields["form"].annotation)
 #: Use the compiled kernels when every profile has one (tests switch it off for the reference).
 USE_COMPILED = HAVE_NUMBA
 
-#: A point of the noise-convolved χ form whose ln L, taken with the lower-order rule next to
-#: critical curves (bayeswl.noise.SCREEN_CODE), is more than this below ln L of no lens keeps
-#: that value; every other point is taken at full order. Such a point is at least ~100 nats
-#: below any posterior mass (ln L_max ≥ ln L_no-lens − a few nats wherever the prior allows a
-#: lens as light as the data say), and the lower rule moves a galaxy's ln p by ≲ 0.2, so neither
-#: the posterior nor ln Z changes; prior draws of massive halos, with tens of galaxies near a
-#: critical curve, cost ~6× less (docs/calibration.md, "Screened points").
+#: A point of a noisy exact form (χ convolved, or ε) whose ln L, taken with the lower-order
+#: rule next to critical curves (``SCREEN_CODE`` of bayeswl.noise, bayeswl.epsilon_density), is
+#: more than this below ln L of no lens keeps that value; every other point is taken at full
+#: order. Such a point is at least ~100 nats below any posterior mass (ln L_max ≥ ln L_no-lens
+#: − a few nats wherever the prior allows a lens as light as the data say), and the lower rule
+#: moves a galaxy's ln p by ≲ 0.2 (χ) or ≲ 1 (ε), so neither the posterior nor ln Z changes;
+#: prior draws of massive halos, with tens of galaxies near a critical curve, cost ~6× less
+#: (docs/calibration.md, "Screened points").
 SCREEN_MARGIN = 100.0
 
 #: Parameter points evaluated at once at most: a whole walk queue (40 chains) in one call.
@@ -127,7 +128,7 @@ class ShearLikelihood:
     #: the mixture Σ_k w_ik p(e_i | β_ik), its redshift marginalised (bayeswl.redshifts)
     beta_weights: np.ndarray | None = None
     log_norm: float = field(init=False)
-    #: ln L below which a noisy χ point keeps its screened value (−∞: no screening)
+    #: ln L below which a noisy point keeps its screened value (−∞: no screening)
     screen_logl: float = field(init=False)
 
     def __post_init__(self):
@@ -191,7 +192,7 @@ class ShearLikelihood:
             self._expand_to_nodes()
         self._step = chunk_size(self._e1.size)
         self.screen_logl = -math.inf
-        if self.noisy and not self.epsilon:
+        if self.noisy:
             self.screen_logl = self.no_lens_logl() - SCREEN_MARGIN
 
     def _expand_to_nodes(self) -> None:
@@ -251,11 +252,13 @@ class ShearLikelihood:
         self, kappa: np.ndarray, gamma: np.ndarray, *, screened: bool = False
     ) -> np.ndarray:
         """The point-dependent terms of each galaxy's ln p, (K, N), for total κ and γ (K, N)
-        (β in); ln L = Σ_i of them + ``log_norm``. ``screened``: noisy χ galaxies next to a
+        (β in); ln L = Σ_i of them + ``log_norm``. ``screened``: noisy galaxies next to a
         critical curve take the lower-order rule (:data:`SCREEN_MARGIN`)."""
         om = 1.0 - kappa
         if self.epsilon:  # every galaxy's density is whole
-            return epsilon_density.log_density(self._eps, gamma, om, float(self.sigma), self._sn)
+            top = epsilon_density.SCREEN_CODE if screened else epsilon_density.TOP_CODE
+            return epsilon_density.log_density(self._eps, gamma, om, float(self.sigma), self._sn,
+                                               max_code=top)  # fmt: skip
         if self.noisy:  # log_norm holds the constants of every galaxy's density
             top = noise.SCREEN_CODE if screened else noise.TOP_CODE
             dens = noise.log_density(self._ec, gamma, om, float(self.sigma), self._sn,
@@ -365,12 +368,12 @@ class CompiledLikelihood(ShearLikelihood):
             return self._mixture_chunk(kappa, g1, g2)
         out = np.empty(t.shape[0])
         if self.epsilon:
-            shape_loglike_epsilon(
-                kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
-                float(self.sigma) ** 2, out,
-            )  # fmt: skip
             sel = self.log_selection(kappa * self._beta, (g1 + 1j * g2) * self._beta)
-            return out if sel is None else out - np.sum(sel, axis=1)
+            offset = np.zeros(t.shape[0]) if sel is None else -np.sum(sel, axis=1)
+            si2 = float(self.sigma) ** 2
+            shape_loglike_epsilon(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn, si2,
+                                  offset, self.screen_logl, out)  # fmt: skip
+            return out
         if self.noisy:
             shape_loglike_noisy(
                 kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
@@ -389,33 +392,41 @@ class CompiledLikelihood(ShearLikelihood):
         per-entry kernel, the mixture over nodes in numpy."""
         gal = self._gal
         kappa, g1, g2 = kappa[:, gal], g1[:, gal], g2[:, gal]
+        if self.epsilon or self.noisy:
+            return self._two_pass(self._mixture_points, kappa, g1, g2)
         terms = np.empty(kappa.shape)
-        if self.epsilon:
-            galaxy_loglike_epsilon(kappa, g1, g2, self._e1, self._e2, self._beta, self._sn,
-                                   float(self.sigma) ** 2, terms)  # fmt: skip
-        elif self.noisy:
-            return self._noisy_mixture_chunk(kappa, g1, g2, terms)
-        else:
-            kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
-            kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
+        kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
+        kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
         b = self._beta
         return self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
 
-    def _noisy_mixture_chunk(self, kappa, g1, g2, terms) -> np.ndarray:
-        """The mixture's ln L of noisy χ entries: screened first, then the points above
-        :attr:`screen_logl` whose rule was lowered again at full order."""
-        b = self._beta
-        args = (self._e1, self._e2, b, self._sn, float(self.sigma) ** 2, self._log_trunc)
+    def _two_pass(self, evaluate, kappa, g1, g2) -> np.ndarray:
+        """ln L of a chunk's points by ``evaluate(κ, γ₁, γ₂, max_code, reduced)``: first with
+        the lower-order rule next to critical curves, then at full order the points above
+        :attr:`screen_logl` whose rule was lowered (one pass at full order where nothing is
+        screened)."""
+        rules = epsilon_density if self.epsilon else noise
+        screened = self.screen_logl > -math.inf
         reduced = np.zeros(kappa.shape[0], dtype=np.int64)
-        galaxy_loglike_noisy(kappa, g1, g2, *args, noise.SCREEN_CODE, reduced, terms)
-        logl = self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
+        logl = evaluate(kappa, g1, g2, rules.SCREEN_CODE if screened else rules.TOP_CODE, reduced)
+        if not screened:
+            return logl
         redo = np.flatnonzero((reduced > 0) & (logl > self.screen_logl))
         if redo.size:
-            k, r1, r2 = (np.ascontiguousarray(v[redo]) for v in (kappa, g1, g2))
-            sub = np.empty(k.shape)
-            galaxy_loglike_noisy(k, r1, r2, *args, noise.TOP_CODE, reduced[redo], sub)
-            logl[redo] = self._total(sub, k * b, (r1 + 1j * r2) * b) + self.log_norm
+            sub = (np.ascontiguousarray(v[redo]) for v in (kappa, g1, g2))
+            logl[redo] = evaluate(*sub, rules.TOP_CODE, np.zeros(redo.size, dtype=np.int64))
         return logl
+
+    def _mixture_points(self, kappa, g1, g2, max_code, reduced) -> np.ndarray:
+        terms = np.empty(kappa.shape)
+        b, si2 = self._beta, float(self.sigma) ** 2
+        if self.epsilon:
+            galaxy_loglike_epsilon(kappa, g1, g2, self._e1, self._e2, b, self._sn, si2,
+                                   max_code, reduced, terms)  # fmt: skip
+        else:
+            galaxy_loglike_noisy(kappa, g1, g2, self._e1, self._e2, b, self._sn, si2,
+                                 self._log_trunc, max_code, reduced, terms)  # fmt: skip
+        return self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
 
 
 def compiled_available(space: ModelSpace) -> bool:

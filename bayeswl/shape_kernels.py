@@ -239,71 +239,73 @@ def shape_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, 
     """The exact form with image-plane noise (:func:`bayeswl.noise.log_density`, ``sn`` σ_n per
     galaxy) for the K points of κ, γ (K, N): ``log_norm`` plus Σ_i of ln p_i less its constant
     −ln(2πσ_int²) − ``log_trunc``. A point is first taken with the lower-order rule next to
-    critical curves (:data:`bayeswl.noise.SCREEN_CODE`); where that rule was used and ln L is
-    above ``screen``, the point is taken again with every rule at its full order (``screen``
-    −∞: always at full order, in one pass)."""
-    closed_in_block = np.empty(BLOCK, dtype=np.bool_)
-    trig = np.empty((2, noise.EDGE_ORDER_PHI))
-    first = noise.SCREEN_CODE if screen > -math.inf else noise.TOP_CODE
-    for k in range(kappa.shape[0]):
-        kk, kg1, kg2 = kappa[k], g1[k], g2[k]
-        tot, reduced = _noisy_point(kk, kg1, kg2, e1, e2, beta, sn, sigma_int2, log_trunc, first,
-                                    closed_in_block, trig)  # fmt: skip
-        if reduced and log_norm + tot > screen:
-            tot, reduced = _noisy_point(kk, kg1, kg2, e1, e2, beta, sn, sigma_int2, log_trunc,
-                                        noise.TOP_CODE, closed_in_block, trig)  # fmt: skip
-        val = log_norm + tot
-        out[k] = val if math.isfinite(val) else -math.inf
-
-
-@njit(inline=True)
-def _noisy_point(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc, max_code,
-                 closed_in_block, trig):  # fmt: skip
-    """Σ_i of one point's noisy ln p_i less their constants, with rules up to ``max_code``, and
-    whether a galaxy's rule was lowered to it. Galaxies in blocks of :data:`BLOCK`, as the
-    noise-free kernel: the closed form's ratios multiplied without a branch, one logarithm per
-    block; the few galaxies that need quadrature are taken in a second pass over their block."""
+    critical curves (:data:`bayeswl.noise.SCREEN_CODE`); where its ln L is above ``screen``,
+    the galaxies whose rule was lowered are taken again at full order (``screen`` −∞: full
+    order in one pass). Galaxies in blocks of :data:`BLOCK`, as the noise-free kernel: the
+    closed form's ratios multiplied without a branch, one logarithm per block; the few galaxies
+    that need quadrature are taken in a second pass over their block."""
     n = e1.size
     const = -math.log(2.0 * math.pi * sigma_int2) - log_trunc
-    tot = 0.0
-    reduced = False
-    for blk in range((n + BLOCK - 1) // BLOCK):
-        start = np.uint64(blk * BLOCK)
-        stop = np.uint64(min(blk * BLOCK + BLOCK, n))
-        prod = 1.0
-        nquad = 0
-        for i in range(start, stop):
-            ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
-                e1[i], e2[i], beta[i], kappa[i], g1[i], g2[i], sn[i], sigma_int2
-            )  # fmt: skip
-            prod *= ratio if closed else 1.0
-            tot += add if closed else 0.0
-            nquad += 0 if closed else 1
-            closed_in_block[i - start] = closed
-        if 1.0 / BIG < prod < BIG:
-            tot += 0.5 * math.log(prod)
+    closed_in_block = np.empty(BLOCK, dtype=np.bool_)
+    trig = np.empty((2, noise.EDGE_ORDER_PHI))
+    lowered = np.empty(n, dtype=np.int64)  # galaxies whose rule was lowered, and their terms
+    lowered_terms = np.empty(n)
+    first = noise.SCREEN_CODE if screen > -math.inf else noise.TOP_CODE
+    for k in range(kappa.shape[0]):
+        tot = 0.0
+        m = 0
+        for blk in range((n + BLOCK - 1) // BLOCK):
+            start = np.uint64(blk * BLOCK)
+            stop = np.uint64(min(blk * BLOCK + BLOCK, n))
             prod = 1.0
-        if nquad == 0 and prod == 1.0:
-            continue
-        for i in range(start, stop):  # quadrature, or logarithms galaxy by galaxy
-            if closed_in_block[i - start] and prod == 1.0:
-                continue
-            ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
-                e1[i], e2[i], beta[i], kappa[i], g1[i], g2[i], sn[i], sigma_int2
-            )  # fmt: skip
-            if not closed:
-                which = noise.method(
-                    (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
-                    s1 * s1 + s2 * s2,
+            nquad = 0
+            for i in range(start, stop):
+                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
                 )  # fmt: skip
-                reduced = reduced or which > max_code
+                prod *= ratio if closed else 1.0
+                tot += add if closed else 0.0
+                nquad += 0 if closed else 1
+                closed_in_block[i - start] = closed
+            if 1.0 / BIG < prod < BIG:
+                tot += 0.5 * math.log(prod)
+                prod = 1.0
+            if nquad == 0 and prod == 1.0:
+                continue
+            for i in range(start, stop):  # quadrature, or logarithms galaxy by galaxy
+                if closed_in_block[i - start] and prod == 1.0:
+                    continue
+                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+                )  # fmt: skip
+                if not closed:
+                    which = noise.method(
+                        (gg1 * gg1 + gg2 * gg2) / (a * a), sn[i], e1[i] * e1[i] + e2[i] * e2[i],
+                        s1 * s1 + s2 * s2,
+                    )  # fmt: skip
+                    term = _quadrature_log_density(
+                        e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc,
+                        min(which, first), trig,
+                    ) - const  # fmt: skip
+                    tot += term
+                    if which > first:
+                        lowered[m] = i
+                        lowered_terms[m] = term
+                        m += 1
+                elif prod != 1.0:
+                    tot += 0.5 * math.log(ratio)
+        if m > 0 and log_norm + tot > screen:
+            for j in range(m):  # the lowered galaxies at full order
+                i = lowered[j]
+                ratio, add, closed, a, gg1, gg2, s1, s2 = _noisy_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
+                )  # fmt: skip
                 tot += _quadrature_log_density(
                     e1[i], e2[i], gg1, gg2, a, sigma_int2, sn[i] * sn[i], log_trunc,
-                    min(which, max_code), trig,
-                ) - const  # fmt: skip
-            elif prod != 1.0:
-                tot += 0.5 * math.log(ratio)
-    return tot, reduced
+                    noise.TOP_CODE, trig,
+                ) - const - lowered_terms[j]  # fmt: skip
+        val = log_norm + tot
+        out[k] = val if math.isfinite(val) else -math.inf
 
 
 _EPS_GH_T = np.concatenate(epsilon_density.GH_NODES)
@@ -330,34 +332,58 @@ def _epsilon_rule(e1, e2, g1, g2, a, mu1, mu2, v, sigma_int2, sigma_n2, code):
 
 
 @njit(inline=True)
-def _epsilon_galaxy(e1, e2, b, kappa, g1, g2, sn, sigma_int2):
+def _epsilon_galaxy(e1, e2, b, kappa, g1, g2, sn, sigma_int2, max_code):
     """One galaxy's ln p of its ε shape: the closed form or Gauss–Hermite as
-    :func:`bayeswl.epsilon_density.method` says."""
+    :func:`bayeswl.epsilon_density.method` says (rules above ``max_code`` lowered to it), and
+    whether its rule was lowered."""
     a = 1.0 - b * kappa
     gg1 = b * g1
     gg2 = b * g2
     sn2 = sn * sn
     code = epsilon_density.method(gg1, gg2, a, sn)
     if code == 0:
-        return epsilon_density.closed_form(e1, e2, gg1, gg2, a, sigma_int2, sn2)
+        return epsilon_density.closed_form(e1, e2, gg1, gg2, a, sigma_int2, sn2), False
+    lowered = code > max_code
+    code = min(code, max_code)
     mu1, mu2, v = epsilon_density.proposal(e1, e2, gg1, gg2, a, sigma_int2, sn2)
     val = _epsilon_rule(e1, e2, gg1, gg2, a, mu1, mu2, v, sigma_int2, sn2, code)
     if val == -math.inf:  # every node outside the unit disk: the source prior as proposal
         val = _epsilon_rule(e1, e2, gg1, gg2, a, 0.0, 0.0, sigma_int2, sigma_int2, sn2, code)
-    return val
+    return val, lowered
 
 
 @njit(fast=True)
-def shape_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, out):
+def shape_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, offset, screen, out):
     """The exact form for ε shapes (``e1``, ``e2`` the observed ε, ``sn`` σ_n per galaxy in ε)
-    at the K points of κ, γ (K, N): Σ_i ln p_i of :func:`bayeswl.epsilon_density.log_density`,
-    the closed form or Gauss–Hermite per galaxy as its ``method`` says."""
+    at the K points of κ, γ (K, N): ``offset[k]`` (the selection of noisy shapes, ≤ 0) plus
+    Σ_i ln p_i of :func:`bayeswl.epsilon_density.log_density`, the closed form or Gauss–Hermite
+    per galaxy as its ``method`` says. Screened as :func:`shape_loglike_noisy`: the lower-order
+    rule next to critical curves first (:data:`bayeswl.epsilon_density.SCREEN_CODE`), the
+    lowered galaxies again at full order where ln L is above ``screen``."""
+    n = e1.size
+    lowered = np.empty(n, dtype=np.int64)
+    lowered_terms = np.empty(n)
+    first = epsilon_density.SCREEN_CODE if screen > -math.inf else epsilon_density.TOP_CODE
     for k in range(kappa.shape[0]):
-        tot = 0.0
-        for i in range(e1.size):
-            tot += _epsilon_galaxy(
-                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
-            )
+        tot = offset[k]
+        m = 0
+        for i in range(n):
+            val, low = _epsilon_galaxy(
+                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2, first
+            )  # fmt: skip
+            tot += val
+            if low:
+                lowered[m] = i
+                lowered_terms[m] = val
+                m += 1
+        if m > 0 and tot > screen:
+            for j in range(m):
+                i = lowered[j]
+                val, low = _epsilon_galaxy(
+                    e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2,
+                    epsilon_density.TOP_CODE,
+                )  # fmt: skip
+                tot += val - lowered_terms[j]
         out[k] = tot if math.isfinite(tot) else -math.inf
 
 
@@ -415,10 +441,12 @@ def galaxy_loglike_noisy(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, log_trunc,
 
 
 @njit(fast=True)
-def galaxy_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, out):
+def galaxy_loglike_epsilon(kappa, g1, g2, e1, e2, beta, sn, sigma_int2, max_code, reduced, out):
     """Per-entry ln p of ε shapes (those of :func:`shape_loglike_epsilon`, galaxy by galaxy)."""
     for k in range(kappa.shape[0]):
         for i in range(e1.size):
-            out[k, i] = _epsilon_galaxy(
-                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2
-            )
+            out[k, i], lowered = _epsilon_galaxy(
+                e1[i], e2[i], beta[i], kappa[k, i], g1[k, i], g2[k, i], sn[i], sigma_int2,
+                max_code,
+            )  # fmt: skip
+            reduced[k] += lowered

@@ -92,3 +92,26 @@ def make_field(baseline_dict):
         return field_from_dict(d, source="test-field")
 
     return _make
+
+
+def assert_screening(like, theta: np.ndarray, lowered: np.ndarray, tol: float) -> None:
+    """The screened likelihood ``like`` (bayeswl.likelihood.SCREEN_MARGIN) at points ``theta``
+    (K, D) whose galaxies' rules would be lowered ``lowered`` (K,) times: points kept above the
+    screen equal the full-order likelihood (the last point is expected there), and
+    screened points with a lowered rule differ from it by ≤ ``tol`` a lowered galaxy, lie below
+    the screen, and are not all equal to it (the screen is used). Kept points agree to 1e-9:
+    the compiled kernels re-add the lowered galaxies at full order rather than summing afresh."""
+    import math
+
+    from bayeswl import likelihood as lk
+
+    assert like.screen_logl == like.no_lens_logl() - lk.SCREEN_MARGIN
+    full = lk.ShearLikelihood.__new__(type(like))
+    full.__dict__.update(like.__dict__, screen_logl=-math.inf)
+    a, f = like.batch(theta), full.batch(theta)
+    kept = a > like.screen_logl
+    assert np.allclose(a[kept], f[kept], rtol=0, atol=1e-9) and kept[-1]
+    screened = ~kept & (lowered > 0) & np.isfinite(f)
+    assert screened.sum() >= 5 and np.any(a[screened] != f[screened])
+    assert np.all(np.abs(a[screened] - f[screened]) <= tol * lowered[screened])
+    assert np.all(f[screened] < like.screen_logl + tol * lowered[screened])

@@ -23,6 +23,8 @@ from bayeswl.model import ModelSpace
 from bayeswl.shipped import shipped
 from bayeswl.simulate import simulate
 
+from .conftest import assert_screening
+
 SI = 0.26
 
 
@@ -156,6 +158,26 @@ def test_compiled_epsilon_kernel_equals_the_numpy_path(monkeypatch):
     ok = np.isfinite(b)
     assert ok.sum() > 10 and np.array_equal(np.isfinite(a), ok)
     assert np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok])) < 1e-8
+
+
+def test_screened_epsilon_points_keep_the_full_order_rule_where_it_matters(monkeypatch):
+    """ε shapes with noise: prior draws far below no lens take order 8 next to critical curves
+    (≤ 1 in ln p a lowered galaxy, the bound measured against orders 32/64 in
+    epsilon_density.py); every other point equals the full-order likelihood to the bit."""
+    table = simulate(_epsilon_field(pixel_noise=0.08, noise_form="gaussian"), 1)
+    space = _epsilon_model()
+    theta = space.transform(np.random.default_rng(8).uniform(size=(48, space.ndim)))
+    truth = table.meta["truth"]
+    theta = np.vstack([theta, [truth[n.split(".")[0]][n.split(".")[1]] for n in space.names]])
+    fast = lk.build_likelihood(space, table)
+    monkeypatch.setattr(lk, "USE_COMPILED", False)
+    slow = lk.build_likelihood(space, table)
+    kap, gam = fast.lensing(theta)
+    with np.errstate(all="ignore"):
+        codes = ed.method(gam.real, gam.imag, 1 - kap, fast._sn[None, :])
+    lowered = np.sum(codes > ed.SCREEN_CODE, axis=1)
+    for like in (fast, slow):
+        assert_screening(like, theta, lowered, 1.0)
 
 
 def test_weights_give_the_noise_part_of_a_total_sigma():

@@ -17,7 +17,7 @@ from bayeswl.lensing import delens_log_jacobian, lens_shape, total_kappa_gamma, 
 from bayeswl.model import ModelSpace
 from bayeswl.simulate import simulate
 
-from .conftest import REPO
+from .conftest import REPO, assert_screening
 
 SIGMA_INT = 0.3
 #: |Δ ln p| per galaxy against brute force: |g| ≤ 0.45, 0.6–0.75, and next to a critical
@@ -224,34 +224,20 @@ def test_noisy_compiled_equals_numpy(noisy_catalogue):
 
 def test_screened_points_lie_far_below_and_keep_the_full_order_rule_elsewhere(noisy_catalogue):
     """Prior draws whose ln L, with the lower-order rule next to critical curves, is more than
-    SCREEN_MARGIN below no lens keep that value; it differs from the full-order value by no more
-    than the lower rule's stated accuracy (CRITICAL_TOL a lowered galaxy); every other point,
-    the truth included, equals the full-order likelihood to the bit."""
+    SCREEN_MARGIN below no lens keep that value, within CRITICAL_TOL a lowered galaxy of the
+    full-order value; every other point, the truth included, equals the full-order likelihood
+    to the bit (compiled and numpy)."""
     space = ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml"))
-    for compiled in (True, False):
-        like = lk.build_likelihood(space, noisy_catalogue)
-        if compiled and not isinstance(like, lk.CompiledLikelihood):
-            continue
-        if not compiled:
-            like = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, None,
-                                      like.sigma_noise)  # fmt: skip
-        assert like.screen_logl == like.no_lens_logl() - lk.SCREEN_MARGIN
-        full = lk.ShearLikelihood.__new__(type(like))
-        full.__dict__.update(like.__dict__, screen_logl=-math.inf)
-        theta = space.transform(np.random.default_rng(11).uniform(size=(48, space.ndim)))
-        truth = np.array([noisy_catalogue.meta["truth"][n.split(".")[0]][n.split(".")[1]]
-                          for n in space.names])  # fmt: skip
-        theta = np.vstack([theta, truth])
-        a, f = like.batch(theta), full.batch(theta)
-        kap, gam = like.lensing(theta)
-        gabs2 = np.abs(gam / (1 - kap)) ** 2
-        e = like.e[None, :]
-        with np.errstate(all="ignore"):
-            codes = noise.method(gabs2, like._sn[None, :], np.abs(e) ** 2, np.abs(e) ** 2)
-        lowered = np.sum(codes == noise.TOP_CODE, axis=1)
-        kept = a > like.screen_logl
-        assert np.array_equal(a[kept], f[kept]) and kept[-1]
-        screened = ~kept & (lowered > 0) & np.isfinite(f)
-        assert screened.sum() >= 5 and np.any(a[screened] != f[screened])
-        assert np.all(np.abs(a[screened] - f[screened]) <= CRITICAL_TOL * lowered[screened])
-        assert np.all(f[screened] < like.screen_logl + CRITICAL_TOL * lowered[screened])
+    theta = space.transform(np.random.default_rng(11).uniform(size=(48, space.ndim)))
+    truth = noisy_catalogue.meta["truth"]
+    theta = np.vstack([theta, [truth[n.split(".")[0]][n.split(".")[1]] for n in space.names]])
+    like = lk.build_likelihood(space, noisy_catalogue)
+    ref = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, None,
+                             like.sigma_noise)  # fmt: skip
+    kap, gam = like.lensing(theta)
+    e2 = np.abs(like.e[None, :]) ** 2
+    with np.errstate(all="ignore"):
+        codes = noise.method(np.abs(gam / (1 - kap)) ** 2, like._sn[None, :], e2, e2)
+    lowered = np.sum(codes > noise.SCREEN_CODE, axis=1)
+    for lik in (like, ref):
+        assert_screening(lik, theta, lowered, CRITICAL_TOL)

@@ -1,0 +1,55 @@
+"""docs/reproduction.md against its data and its runs.
+
+The document's tables are made by benchmarks/reproduction_tables.py from docs/data/
+reproduction.json; the cheap test checks that every table in the document is the one its data
+give (a hand-edited number fails). The slow test reruns one cell of Fig. 4 under option 7 (the
+circular configuration at 8×10¹⁴ M☉, its 30 realisations, the run file's seeds) and checks its
+sub-halo δ against the document's within their errors.
+"""
+
+import json
+import math
+
+import pytest
+
+from bayeswl.analysis.reproduction import markdown_tables
+
+from .conftest import REPO
+
+DATA = REPO / "docs/data/reproduction.json"
+DOC = REPO / "docs/reproduction.md"
+
+
+def _summaries(figure: str) -> dict:
+    return json.loads(DATA.read_text())[figure]
+
+
+def test_every_table_of_the_document_is_made_from_its_data():
+    data = json.loads(DATA.read_text())
+    doc = DOC.read_text()
+    assert data, "no figure in docs/data/reproduction.json"
+    for figure, summaries in data.items():
+        for s in summaries.values():
+            s.pop("run_dir", None)
+        assert markdown_tables(summaries) in doc, f"{figure}'s tables differ from its data"
+
+
+@pytest.mark.slow
+def test_one_fig4_cell_reruns_to_the_documents_numbers(tmp_path):
+    from bayeswl.analysis.reproduction import figure_summary, study_analysis
+    from bayeswl.batch.driver import run_batch
+    from bayeswl.batch.runspec import load_run
+
+    run = load_run(REPO / "runs/fig4_shape_bias.yaml").shrink(
+        realisations=30, masses=[8e14], configs=["circular"]
+    )
+    run_batch(run.with_likelihood_form("option7"), tmp_path / "out", progress=False)
+    got = figure_summary(study_analysis(tmp_path / "out"))
+    doc = _summaries("fig4")["option 7"]
+    cell = "circular @ 8e14"
+    for d in ("radial", "tangential"):
+        m, e, n = got["halos"]["sub1"][d]["per_cell"][cell]
+        m0, e0, n0 = doc["halos"]["sub1"][d]["per_cell"][cell]
+        assert n == n0 == 30
+        assert abs(m - m0) <= 2 * math.hypot(e, e0) / math.sqrt(2)
+        assert e == pytest.approx(e0, rel=0.3)
