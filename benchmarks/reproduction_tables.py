@@ -4,9 +4,10 @@
         [--json docs/data/reproduction.json] [--figures docs/figures/reproduction]
 
 prints FIGURE's Markdown tables (one column per labelled run, e.g. ``exact=out/fig4_exact
-"option 7"=out/fig4_opt7``), stores its numbers under FIGURE in the JSON file (the data the
-document's tables are made from, read by tests/test_reproduction.py) and draws each run's δ
-figure (the report's, ML) as FIGURE_LABEL.png.
+"option 7"=out/fig4_opt7``, each restricted to the cells every run has), stores its numbers
+under FIGURE in the JSON file (the data the document's tables are made from, read by
+tests/test_reproduction.py) and draws each run's δ figure (the report's, ML) as
+FIGURE_LABEL.png.
 """
 
 from __future__ import annotations
@@ -16,7 +17,13 @@ import json
 import math
 from pathlib import Path
 
-from bayeswl.analysis.reproduction import figure_summary, markdown_tables, study_analysis
+from bayeswl.analysis.reproduction import (
+    common_cells,
+    figure_summary,
+    markdown_tables,
+    study_analysis,
+    study_rows,
+)
 
 
 def _finite(obj):
@@ -36,10 +43,11 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--figures", type=Path, default=None)
     args = ap.parse_args()
+    dirs = dict(item.split("=", 1) for item in args.runs)
+    rows = common_cells({label: study_rows(d) for label, d in dirs.items()})
     summaries, analyses = {}, {}
-    for item in args.runs:
-        label, run_dir = item.split("=", 1)
-        analyses[label] = study_analysis(run_dir)
+    for label, run_dir in dirs.items():
+        analyses[label] = study_analysis(run_dir, rows[label])
         summaries[label] = figure_summary(analyses[label])
         summaries[label]["run_dir"] = run_dir
     print(markdown_tables(summaries))
@@ -47,7 +55,7 @@ def main() -> None:
         data = json.loads(args.json.read_text()) if args.json.exists() else {}
         data[args.figure] = _finite(summaries)
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        args.json.write_text(json.dumps(data, indent=1) + "\n")
     if args.figures is not None:
         from bayeswl.report.figures import delta_figure
 

@@ -17,12 +17,27 @@ from .study_numbers import analyse, collect
 DIRECTIONS = ("radial", "tangential")
 
 
-def study_analysis(run_dir: str | Path) -> dict:
-    """The report's analysis of a run directory (no figures, nothing written)."""
+def study_rows(run_dir: str | Path) -> list[dict]:
+    """The finished tasks of a run directory, as the report reads them."""
     from ..batch.store import RunStore
 
-    store = RunStore(Path(run_dir))
-    return analyse(collect(store), Path(run_dir))
+    return collect(RunStore(Path(run_dir)))
+
+
+def study_analysis(run_dir: str | Path, rows: list[dict] | None = None) -> dict:
+    """The report's analysis of a run directory (no figures, nothing written), of ``rows``
+    (some of its tasks) if given."""
+    return analyse(study_rows(run_dir) if rows is None else rows, Path(run_dir))
+
+
+def common_cells(runs: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    """Each run's rows restricted to the (configuration, mass) cells every run has, so that
+    columns side by side average the same cells."""
+    cells = None
+    for rows in runs.values():
+        have = {(r["config"], r["mass"]) for r in rows}
+        cells = have if cells is None else cells & have
+    return {k: [r for r in rows if (r["config"], r["mass"]) in cells] for k, rows in runs.items()}
 
 
 def _pm(value: float, err: float, digits: int = 2) -> str:
@@ -109,8 +124,9 @@ def _head(first: str, labels) -> list[str]:
 
 def markdown_tables(summaries: dict[str, dict], *, halos: list[str] | None = None) -> str:
     """One table of δ per x value and direction for each halo, a column per labelled summary
-    (e.g. ``{"exact": ..., "option 7": ...}``), then the bias over every fit, the scatter, the
-    constant-vs-linear fit, the coverage and the forecast."""
+    (e.g. ``{"exact": ..., "option 7": ...}``), for a sub-halo also per cell (configuration and
+    x value), then the bias over every fit, the scatter, the constant-vs-linear fit, the
+    coverage and the forecast."""
     labels = list(summaries)
     first = summaries[labels[0]]
     lines: list[str] = []
@@ -125,6 +141,18 @@ def markdown_tables(summaries: dict[str, dict], *, halos: list[str] | None = Non
                     v = p[d]["per_x"].get(x)
                     cells.append("—" if v is None else f"{_pm(v[0], v[1])} [{v[2]}]")
             lines.append(_row(x, cells))
+        if h != "main" and first["x_axis"] == "mass" and len(per[0]["radial"]["per_cell"]) > 1:
+            lines += [""] + _head(
+                "configuration @ " + first["x_axis"],
+                [f"δ_{d[0]} {lab}" for d in DIRECTIONS for lab in labels],
+            )
+            for c in first["halos"][h]["radial"]["per_cell"]:
+                cells = []
+                for d in DIRECTIONS:
+                    for p in per:
+                        v = p[d]["per_cell"].get(c)
+                        cells.append("—" if v is None else _pm(v[0], v[1]))
+                lines.append(_row(c, cells))
         lines += [""] + _head("over every fit", labels)
         for d in DIRECTIONS:
             lines.append(
