@@ -48,7 +48,7 @@ def test_one_fig4_cell_reruns_to_the_documents_numbers(tmp_path):
     doc = _summaries("fig4")["option 7"]
     cell = "circular @ 8e14"
     for d in ("radial", "tangential"):
-        m, e, n = got["halos"]["sub1"][d]["per_cell"][cell]
+        ((m, e, n),) = got["halos"]["sub1"][d]["per_cell"].values()  # the run's one cell
         m0, e0, n0 = doc["halos"]["sub1"][d]["per_cell"][cell]
         assert n == n0 == 30
         assert abs(m - m0) <= 2 * math.hypot(e, e0) / math.sqrt(2)
