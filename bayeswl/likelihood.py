@@ -393,28 +393,28 @@ class CompiledLikelihood(ShearLikelihood):
         gal = self._gal
         kappa, g1, g2 = kappa[:, gal], g1[:, gal], g2[:, gal]
         if self.epsilon or self.noisy:
-            return self._two_pass(self._mixture_points, kappa, g1, g2)
+            return self._screened_mixture(kappa, g1, g2)
         terms = np.empty(kappa.shape)
         kern = galaxy_loglike_exact if self.form == "exact" else galaxy_loglike_option7
         kern(kappa, g1, g2, self._e1, self._e2, self._root, self._beta, self._inv_s2, terms)
         b = self._beta
         return self._total(terms, kappa * b, (g1 + 1j * g2) * b) + self.log_norm
 
-    def _two_pass(self, evaluate, kappa, g1, g2) -> np.ndarray:
-        """ln L of a chunk's points by ``evaluate(κ, γ₁, γ₂, max_code, reduced)``: first with
-        the lower-order rule next to critical curves, then at full order the points above
-        :attr:`screen_logl` whose rule was lowered (one pass at full order where nothing is
-        screened)."""
+    def _screened_mixture(self, kappa, g1, g2) -> np.ndarray:
+        """The mixture's ln L of noisy entries: first with the lower-order rule next to
+        critical curves, then at full order the points above :attr:`screen_logl` whose rule
+        was lowered (one pass at full order where nothing is screened)."""
         rules = epsilon_density if self.epsilon else noise
         screened = self.screen_logl > -math.inf
         reduced = np.zeros(kappa.shape[0], dtype=np.int64)
-        logl = evaluate(kappa, g1, g2, rules.SCREEN_CODE if screened else rules.TOP_CODE, reduced)
+        code = rules.SCREEN_CODE if screened else rules.TOP_CODE
+        logl = self._mixture_points(kappa, g1, g2, code, reduced)
         if not screened:
             return logl
         redo = np.flatnonzero((reduced > 0) & (logl > self.screen_logl))
         if redo.size:
             sub = (np.ascontiguousarray(v[redo]) for v in (kappa, g1, g2))
-            logl[redo] = evaluate(*sub, rules.TOP_CODE, np.zeros(redo.size, dtype=np.int64))
+            logl[redo] = self._mixture_points(*sub, rules.TOP_CODE, np.zeros(redo.size, np.int64))
         return logl
 
     def _mixture_points(self, kappa, g1, g2, max_code, reduced) -> np.ndarray:
