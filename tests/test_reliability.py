@@ -3,6 +3,7 @@ dead workers, and one-line errors (exit 2) for bad input, with nothing already w
 
 import json
 import os
+import re
 import stat
 import subprocess
 import sys
@@ -247,10 +248,15 @@ def _run_file(tmp_path, files, *, configs="{a: {}}", nreal=2, extra="", model=No
         ("{a: {}}", "recentre_priors: 'no'", "recentre_priors"),
         ("{a: {}}", "mass_ratio: big", "mass_ratio"),
         ("{a: {}, a: {}}", "", "duplicate key 'a'"),
+        ("{a: {}}", "seed: -1", "seed"),
+        ("{a: {}}", "mass_ratio: 1.0", "mass_ratio: Input should be less than 1"),
+        ("{a: {}}", "colour: red", "colour: unknown key (allowed: name, description"),
+        ("{a: {}}", "calibration: {truths: prior}", "masses: a calibration run draws"),
+        ("[a]", "", "configs: Input should be a valid dictionary"),
     ],
 )
 def test_bad_run_files_are_one_line_errors(files, tmp_path, configs, extra, fragment):
-    with pytest.raises(BayeswlInputError, match=fragment) as exc:
+    with pytest.raises(BayeswlInputError, match=re.escape(fragment)) as exc:
         load_run(_run_file(tmp_path, files, configs=configs, extra=extra))
     assert "\n" not in str(exc.value)
 

@@ -20,39 +20,29 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
+from pydantic import AfterValidator, BeforeValidator, Field, StrictBool, model_validator
 
 from ..config import (
+    Float,
+    Seed,
     deep_merge,
     field_from_dict,
     fit_queue_to_live_set,
     model_from_dict,
+    pydantic_validate,
     read_yaml,
+    validate_value,
 )
-from ..errors import SEED_MAX, BayeswlInputError
+from ..config.common import Strict
+from ..errors import BayeswlInputError
 from ..fileio import safe_name
 from ..model import ModelSpace
 from ..priors import Circle, Fixed, Gaussian, parse_prior
 from ..profiles import get_profile
-
-_RUN_KEYS = {
-    "name",
-    "description",
-    "seed",
-    "field",
-    "field_overrides",
-    "configs",
-    "masses",
-    "mass_ratio",
-    "realisations",
-    "models",
-    "model_overrides",
-    "recentre_priors",
-    "sampler",
-    "calibration",
-}
 
 
 @dataclass
@@ -73,6 +63,8 @@ class RunSpec:
     base_dir: Path = field(default_factory=Path)
     #: calibration runs: {param: Prior} of a declared population ({} = the model's prior), or None
     calibration: dict | None = None
+    #: validated models by the JSON of their mapping: each distinct mapping is parsed once
+    _parsed: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def calibration_model(self) -> str:
@@ -81,7 +73,7 @@ class RunSpec:
     def calibration_truth(self, seed: int) -> dict[str, float]:
         """Every parameter ``halo.param`` (free, fixed, derived) of one draw from the prior of
         :attr:`calibration_model` (population priors where declared), statements holding."""
-        space = ModelSpace(model_from_dict(self.models[self.calibration_model], source=self.source))
+        space = ModelSpace(self.model_config(self.calibration_model, {}))
         rng = np.random.default_rng(seed)
         cols = {n: space.names.index(n) for n in self.calibration}
         for _ in range(10_000):
@@ -100,7 +92,7 @@ class RunSpec:
         over = copy.deepcopy(self.configs[config])
         over.pop("mass_ratio", None)
         d = deep_merge(self.field, over)
-        model = model_from_dict(self.models[self.calibration_model], source=self.source)
+        model = self.model_config(self.calibration_model, {})
         d["halos"] = {
             h.name: {
                 "profile": h.profile,
@@ -216,10 +208,19 @@ class RunSpec:
         return d
 
     def model_config(self, model: str, truth: dict):
+        """The validated model for a catalogue of known ``truth`` (:meth:`model_dict`). Where
+        no prior is re-centred (calibration runs, ``recentre_priors: false``) every task fits
+        the same model, parsed once; re-centred priors are a model per truth."""
         d = self.model_dict(model, truth)
-        return model_from_dict(
+        key = json.dumps(d, sort_keys=True, default=str)
+        if key in self._parsed:
+            return self._parsed[key]
+        parsed = model_from_dict(
             d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
         )
+        if not self.recentre_priors or not truth:
+            self._parsed[key] = parsed
+        return parsed
 
 
 #: main-halo masses a study may ask for [M_sun]
@@ -234,39 +235,114 @@ def mass_label(mass: float) -> str:
     return f"m{mass:.4g}".replace("+", "")
 
 
-def check_masses(masses: list, *, source: str, key: str) -> list[float]:
-    """Main-halo masses: finite numbers (not booleans) in :data:`MASS_RANGE`, whose folder
-    labels (:func:`bayeswl.batch.tasks.mass_label`, 4 significant digits) all differ."""
-    out = []
-    for raw in masses:
-        try:  # YAML 1.1 reads 8.0e14 (no sign in the exponent) as a string
-            m = float(raw) if not isinstance(raw, bool) else math.nan
-        except (TypeError, ValueError):
-            m = math.nan
-        if not np.isfinite(m) or not MASS_RANGE[0] <= m <= MASS_RANGE[1]:
-            raise BayeswlInputError(
-                f"a mass must be a number from {MASS_RANGE[0]:.0e} to {MASS_RANGE[1]:.0e} M_sun",
-                source=source, key=key, value=raw,
-            )  # fmt: skip
-        out.append(m)
+def _mass(raw: object) -> float:
+    try:  # YAML 1.1 reads 8.0e14 (no sign in the exponent) as a string
+        m = float(raw) if not isinstance(raw, bool | np.bool_) else math.nan
+    except (TypeError, ValueError):
+        m = math.nan
+    if not np.isfinite(m) or not MASS_RANGE[0] <= m <= MASS_RANGE[1]:
+        raise ValueError(
+            f"a mass must be a number from {MASS_RANGE[0]:.0e} to {MASS_RANGE[1]:.0e} M_sun"
+        )
+    return m
+
+
+def _distinct_folders(masses: list[float]) -> list[float]:
     labels: dict[str, float] = {}
-    for m in out:
+    for m in masses:
         if mass_label(m) in labels:
-            raise BayeswlInputError(
+            raise ValueError(
                 f"masses {labels[mass_label(m)]:g} and {m:g} share the folder {mass_label(m)} "
-                "(4 significant digits): make them differ there or drop one",
-                source=source, key=key, value=m,
-            )  # fmt: skip
+                "(4 significant digits): make them differ there or drop one"
+            )
         labels[mass_label(m)] = m
-    return out
+    return masses
+
+
+#: main-halo masses [M_sun]: numbers (not booleans) in :data:`MASS_RANGE` whose folder labels
+#: (:func:`mass_label`, 4 significant digits) all differ
+Masses = Annotated[
+    list[Annotated[float, BeforeValidator(_mass)]],
+    Field(min_length=1),
+    AfterValidator(_distinct_folders),
+]
+
+
+def _realisations(n: object) -> object:
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_REALISATIONS:
+        raise ValueError(f"must be an integer from 1 to {MAX_REALISATIONS}")
+    return n
+
+
+#: realisations per grid point
+Realisations = Annotated[int, BeforeValidator(_realisations)]
+
+
+def _name_text(v: object) -> object:
+    return str(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+
+
+def _at_least_one(v: list[str]) -> list[str]:
+    if not v:
+        raise ValueError("a run needs at least one model")
+    return v
+
+
+class CalibrationSpec(Strict):
+    """``calibration: {truths: prior}`` or ``{truths: {halo.param: prior, ...}}``."""
+
+    truths: Literal["prior"] | dict[str, str] = "prior"
+
+
+class RunFile(Strict):
+    """A run YAML as written (paths still relative to it); :func:`load_run` resolves it into
+    a :class:`RunSpec`."""
+
+    name: Annotated[str, BeforeValidator(_name_text)] | None = None
+    description: str | None = None
+    seed: Seed = 0
+    field: str
+    field_overrides: dict[str, Any] | None = None
+    configs: dict[str, dict[str, Any] | None] | None = None
+    masses: Masses | None = None
+    mass_ratio: Annotated[Float, Field(gt=0, lt=1)] = 0.1
+    realisations: Realisations = 1
+    models: Annotated[list[str], AfterValidator(_at_least_one)]
+    model_overrides: dict[str, Any] | None = None
+    recentre_priors: StrictBool | None = None
+    sampler: dict[str, Any] | None = None
+    calibration: CalibrationSpec | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_model_as_a_list(cls, data: Any) -> Any:
+        if isinstance(data, dict) and isinstance(data.get("models"), str):
+            return {**data, "models": [data["models"]]}
+        return data
+
+    def check_grid(self, *, source: str) -> None:
+        """A study has masses; a calibration run draws them and never re-centres priors."""
+        if self.calibration is None and self.masses is None:
+            raise BayeswlInputError("missing key", source=source, key="masses")
+        if self.calibration is not None and self.masses is not None:
+            raise BayeswlInputError(
+                "a calibration run draws its masses from the prior: remove masses",
+                source=source, key="masses",
+            )  # fmt: skip
+        if self.calibration is not None and self.recentre_priors:
+            raise BayeswlInputError(
+                "a calibration run cannot re-centre priors on the truth it drew",
+                source=source, key="recentre_priors", value=self.recentre_priors,
+            )  # fmt: skip
+
+
+def check_masses(masses: list, *, source: str, key: str) -> list[float]:
+    """Main-halo masses (:data:`Masses`) given outside a run file (``--masses``)."""
+    return validate_value(Masses, masses, source=source, key=key)
 
 
 def check_realisations(n: object, *, source: str, key: str) -> int:
-    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_REALISATIONS:
-        raise BayeswlInputError(
-            f"must be an integer from 1 to {MAX_REALISATIONS}", source=source, key=key, value=n
-        )
-    return n
+    return validate_value(Realisations, n, source=source, key=key)
 
 
 def _resolve(base: Path, p: str) -> Path:
@@ -287,60 +363,25 @@ def _fit_queue_to_live_set(md: dict, data: dict) -> None:
 
 
 def load_run(path: str | Path) -> RunSpec:
-    """Read and validate a run YAML; every model and every configuration is checked up front."""
+    """Read and validate a run YAML (:class:`RunFile`); every model and every configuration is
+    checked up front."""
     path = Path(path)
     src = str(path)
-    data = read_yaml(path)
-    for k in data:
-        if k not in _RUN_KEYS:
-            raise BayeswlInputError("unknown key", source=src, key=k)
-    calibration_raw = data.get("calibration")
-    for k in ("field", "models") if calibration_raw is not None else ("field", "models", "masses"):
-        if k not in data:
-            raise BayeswlInputError("missing key", source=src, key=k)
+    raw = read_yaml(path)
+    data = pydantic_validate(RunFile, raw, source=src, prefix="")
+    data.check_grid(source=src)
     base = path.parent
-    fpath = _resolve(base, data["field"])
-    field_d = deep_merge(read_yaml(fpath), data.get("field_overrides") or {})
-    configs = data.get("configs") or {"default": {}}
-    if not isinstance(configs, dict):
-        raise BayeswlInputError(
-            "expected a mapping of name → overrides", source=src, key="configs", value=configs
-        )
-    configs = {str(k): ({} if v is None else v) for k, v in configs.items()}
-    for name, over in configs.items():
+    field_d = deep_merge(read_yaml(_resolve(base, data.field)), data.field_overrides or {})
+    configs = {k: v or {} for k, v in (data.configs or {"default": {}}).items()}
+    for name in configs:
         safe_name(name, source=src, key=f"configs.{name}")
-        if not isinstance(over, dict):
-            raise BayeswlInputError(
-                "expected a mapping of overrides", source=src, key=f"configs.{name}", value=over
-            )
-    mass_ratio = data.get("mass_ratio", 0.1)
-    if (
-        isinstance(mass_ratio, bool)
-        or not isinstance(mass_ratio, int | float)
-        or not (0 < float(mass_ratio) < 1)
-    ):
-        raise BayeswlInputError(
-            "a number in (0, 1)", source=src, key="mass_ratio", value=mass_ratio
-        )
-    recentre = data.get("recentre_priors", True)
-    if not isinstance(recentre, bool):
-        raise BayeswlInputError("true or false", source=src, key="recentre_priors", value=recentre)
-    masses = data.get("masses", [0.0]) if calibration_raw is not None else data["masses"]
-    if not isinstance(masses, list) or not masses:
-        raise BayeswlInputError("expected a non-empty list", source=src, key="masses", value=masses)
-    if calibration_raw is None:
-        masses = check_masses(masses, source=src, key="masses")
     models = {}
-    mlist = data["models"] if isinstance(data["models"], list) else [data["models"]]
-    if not mlist:
-        raise BayeswlInputError("a run needs at least one model", source=src, key="models")
-    for i, m in enumerate(mlist):
+    for i, m in enumerate(data.models):
         mp = _resolve(base, m)
-        md = read_yaml(mp)
-        md = deep_merge(md, data.get("model_overrides") or {})
-        if data.get("sampler"):
-            md = deep_merge(md, {"sampler": data["sampler"]})
-        _fit_queue_to_live_set(md, data)
+        md = deep_merge(read_yaml(mp), data.model_overrides or {})
+        if data.sampler:
+            md = deep_merge(md, {"sampler": data.sampler})
+        _fit_queue_to_live_set(md, raw)
         name = str(md.get("name", mp.stem))
         safe_name(name, source=src, key=f"models[{i}].name")
         if name in models:
@@ -349,38 +390,19 @@ def load_run(path: str | Path) -> RunSpec:
             )
         model_from_dict(md, source=f"{src} [models[{i}] = {m}]")  # validate now
         models[name] = md
-    seed = data.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
-        raise BayeswlInputError(
-            f"seed must be an integer from 0 to {SEED_MAX}", source=src, key="seed", value=seed
-        )
-    nreal = check_realisations(data.get("realisations", 1), source=src, key="realisations")
-    calibration = None
-    if calibration_raw is not None:
-        if "masses" in data:
-            raise BayeswlInputError(
-                "a calibration run draws its masses from the prior: remove masses",
-                source=src,
-                key="masses",
-            )
-        if "recentre_priors" in data and recentre:
-            raise BayeswlInputError(
-                "a calibration run cannot re-centre priors on the truth it drew",
-                source=src,
-                key="recentre_priors",
-                value=data["recentre_priors"],
-            )
-        calibration = _parse_calibration(calibration_raw, models, src)
+    calibration = (
+        None if data.calibration is None else _parse_calibration(data.calibration, models, src)
+    )
     run = RunSpec(
-        name=str(data.get("name", path.stem)),
-        seed=seed,
+        name=data.name or path.stem,
+        seed=data.seed,
         field=field_d,
         configs=configs,
-        masses=masses,
-        mass_ratio=float(mass_ratio),
-        realisations=nreal,
+        masses=data.masses or [0.0],
+        mass_ratio=data.mass_ratio,
+        realisations=data.realisations,
         models=models,
-        recentre_priors=calibration is None and recentre,
+        recentre_priors=calibration is None and data.recentre_priors is not False,
         source=src,
         text=path.read_text(),
         base_dir=base,
@@ -394,7 +416,7 @@ def load_run(path: str | Path) -> RunSpec:
                 raise BayeswlInputError(f"configuration {c!r}: {exc}", source=src) from None
         return run
     for c in configs:  # every configuration must give a valid field whose truth the priors admit
-        for mass in (masses[0], masses[-1]):
+        for mass in (run.masses[0], run.masses[-1]):
             fcfg = run.field_config(c, mass)
             truth = fcfg.truth()
             for mname in models:
@@ -407,29 +429,19 @@ def load_run(path: str | Path) -> RunSpec:
     return run
 
 
-def _parse_calibration(raw, models: dict[str, dict], src: str) -> dict:
+def _parse_calibration(spec: CalibrationSpec, models: dict[str, dict], src: str) -> dict:
     """``{truths: prior}`` → {}; ``{truths: {halo.param: prior}}`` → {name: Prior}."""
-    if not isinstance(raw, dict) or set(raw) - {"truths"}:
-        raise BayeswlInputError(
-            "expected {truths: prior} or {truths: {halo.param: prior, ...}}",
-            source=src,
-            key="calibration",
-            value=raw,
-        )
-    truths = raw.get("truths", "prior")
-    if truths == "prior":
+    if spec.truths == "prior":
         return {}
-    if not isinstance(truths, dict) or not truths:
+    if not spec.truths:
         raise BayeswlInputError(
             "expected 'prior' or a mapping halo.param: prior",
-            source=src,
-            key="calibration.truths",
-            value=truths,
-        )
+            source=src, key="calibration.truths", value=spec.truths,
+        )  # fmt: skip
     first = next(iter(models))
     names = ModelSpace(model_from_dict(models[first], source=src)).names
     out = {}
-    for name, text in truths.items():
+    for name, text in spec.truths.items():
         key = f"calibration.truths.{name}"
         if name not in names:
             raise BayeswlInputError(

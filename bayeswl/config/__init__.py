@@ -36,7 +36,14 @@ from .model import (
     parse_prior_with_unit,
     queue_for_live_set,
 )
-from .yaml_io import MAX_YAML_BYTES, deep_merge, parse_yaml_text, pydantic_validate, read_yaml
+from .yaml_io import (
+    MAX_YAML_BYTES,
+    deep_merge,
+    parse_yaml_text,
+    pydantic_validate,
+    read_yaml,
+    validate_value,
+)
 
 __all__ = [
     "ContaminantSpec",
@@ -68,4 +75,5 @@ __all__ = [
     "pydantic_validate",
     "queue_for_live_set",
     "read_yaml",
+    "validate_value",
 ]

@@ -13,6 +13,7 @@ from typing import Any
 import yaml
 from pydantic import (
     BaseModel,
+    TypeAdapter,
     ValidationError,
 )
 
@@ -136,17 +137,30 @@ def pydantic_validate(cls: type[BaseModel], data: Any, *, source: str, prefix: s
     try:
         return cls.model_validate(data if data is not None else {})
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in (prefix, *err["loc"]) if p != "")
-        msg = err["msg"].replace("Value error, ", "")
-        if err["type"] == "extra_forbidden":
-            msg = f"unknown key (allowed: {', '.join(_fields_at(cls, err['loc'][:-1]))})"
-        raise BayeswlInputError(
-            msg,
-            source=source,
-            key=loc,
-            value=err.get("input") if err["type"] != "missing" else None,
-        ) from None
+        raise _one_line(exc, cls, source=source, prefix=prefix) from None
+
+
+def validate_value(type_: Any, value: Any, *, source: str, key: str):
+    """``value`` validated as the (annotated) type ``type_``, e.g. a command-line value checked
+    by the same rule as its key in a file; the first error as one line naming ``key``."""
+    try:
+        return TypeAdapter(type_).validate_python(value)
+    except ValidationError as exc:
+        raise _one_line(exc, None, source=source, prefix=key) from None
+
+
+def _one_line(exc: ValidationError, cls: type[BaseModel] | None, *, source: str, prefix: str):
+    err = exc.errors()[0]
+    loc = ".".join(str(p) for p in (prefix, *err["loc"]) if p != "")
+    msg = err["msg"].replace("Value error, ", "")
+    if err["type"] == "extra_forbidden" and cls is not None:
+        msg = f"unknown key (allowed: {', '.join(_fields_at(cls, err['loc'][:-1]))})"
+    return BayeswlInputError(
+        msg,
+        source=source,
+        key=loc,
+        value=err.get("input") if err["type"] != "missing" else None,
+    )
 
 
 def _fields_at(cls: type[BaseModel], loc: tuple) -> list[str]:

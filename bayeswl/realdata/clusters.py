@@ -13,12 +13,22 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Any
 
 import yaml
 from astropy.coordinates import SkyCoord
 from astropy.table import Table
+from pydantic import AfterValidator, Field
 
-from ..config import deep_merge, fit_queue_to_live_set, model_from_dict, read_yaml
+from ..config import (
+    Seed,
+    deep_merge,
+    fit_queue_to_live_set,
+    model_from_dict,
+    pydantic_validate,
+    read_yaml,
+)
+from ..config.common import Strict
 from ..errors import BayeswlInputError
 from ..fileio import safe_name
 from ..shipped import shipped
@@ -42,18 +52,36 @@ DEFAULT_PRIORS = {
 #: the shipped NFW model whose calibrated sampler a cluster with this many halos takes (more
 #: halos take the last; docs/realdata.md)
 _CALIBRATED_MODEL = {1: "nfw_main", 2: "nfw_main_sub", 3: "nfw_main_two_subs"}
-_CLUSTER_KEYS = {
-    "name",
-    "catalogue",
-    "columns",
-    "centre",
-    "z_lens",
-    "peaks",
-    "field_size",
-    "model",
-    "model_overrides",
-    "seed",
-}
+
+
+def _has_main(peaks: dict) -> dict:
+    if "main" not in peaks:
+        raise ValueError("peaks need at least 'main' (and sub1, sub2, ...)")
+    return peaks
+
+
+class ClusterEntry(Strict):
+    """One cluster of a cluster file as written (defaults merged in); RA/Dec as
+    ``{ra: deg, dec: deg}``, ``z_lens`` and ``field_size`` as numbers or quantities."""
+
+    name: str
+    catalogue: str
+    columns: dict[str, Any] | None = None
+    centre: dict[str, Any]
+    z_lens: Any = 0.6
+    peaks: Annotated[dict[str, Any], AfterValidator(_has_main)]
+    field_size: Any = None
+    model: dict[str, Any] | None = None
+    model_overrides: dict[str, Any] | None = None
+    seed: Seed | None = None
+
+
+class ClusterFile(Strict):
+    """A cluster file: ``defaults`` (any cluster key, and ``model`` priors) and ``clusters``."""
+
+    name: str | None = None
+    defaults: dict[str, Any] | None = None
+    clusters: Annotated[list[Any], Field(min_length=1)]
 
 
 @dataclass
@@ -157,55 +185,31 @@ def _sky(value, *, source: str, key: str) -> SkyCoord:
 
 
 def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
-    """The clusters of a cluster file and its text."""
+    """The clusters of a cluster file (:class:`ClusterFile`) and its text."""
     path = Path(path)
     src = str(path)
-    data = read_yaml(path)
-    for k in data:
-        if k not in ("defaults", "clusters", "name"):
-            raise BayeswlInputError("unknown key", source=src, key=k)
-    defaults = data.get("defaults") or {}
-    raw = data.get("clusters")
-    if not isinstance(raw, list) or not raw:
-        raise BayeswlInputError(
-            "expected a non-empty list of clusters", source=src, key="clusters", value=raw
-        )
+    data = pydantic_validate(ClusterFile, read_yaml(path), source=src, prefix="")
+    defaults = data.defaults or {}
     out = []
-    for i, c in enumerate(raw):
+    for i, raw in enumerate(data.clusters):
         key = f"clusters[{i}]"
-        if not isinstance(c, dict):
-            raise BayeswlInputError("expected a mapping", source=src, key=key, value=c)
-        c = deep_merge({k: v for k, v in defaults.items() if k != "model"}, c)
-        for k in c:
-            if k not in _CLUSTER_KEYS:
-                raise BayeswlInputError("unknown key", source=src, key=f"{key}.{k}")
-        for k in ("name", "catalogue", "centre", "peaks"):
-            if k not in c:
-                raise BayeswlInputError("missing key", source=src, key=f"{key}.{k}")
-        columns = parse_column_map(c.get("columns"), source=src, key=f"{key}.columns")
-        peaks = c["peaks"]
-        if not isinstance(peaks, dict) or "main" not in peaks:
-            raise BayeswlInputError(
-                "peaks need at least 'main' (and sub1, sub2, ...)",
-                source=src,
-                key=f"{key}.peaks",
-                value=peaks,
-            )
-        priors = deep_merge(
-            DEFAULT_PRIORS, deep_merge(defaults.get("model") or {}, c.get("model") or {})
-        )
-        cat = Path(c["catalogue"])
+        if not isinstance(raw, dict):
+            raise BayeswlInputError("expected a mapping", source=src, key=key, value=raw)
+        merged = deep_merge({k: v for k, v in defaults.items() if k != "model"}, raw)
+        c = pydantic_validate(ClusterEntry, merged, source=src, prefix=key)
+        priors = deep_merge(DEFAULT_PRIORS, deep_merge(defaults.get("model") or {}, c.model or {}))
+        cat = Path(c.catalogue)
         cl = Cluster(
-            name=safe_name(c["name"], source=src, key=f"{key}.name"),
+            name=safe_name(c.name, source=src, key=f"{key}.name"),
             catalogue=cat if cat.is_absolute() else path.parent / cat,
-            columns=columns,
-            centre=_sky(c["centre"], source=src, key=f"{key}.centre"),
-            z_lens=float(c.get("z_lens", 0.6)),
-            peaks={n: _sky(v, source=src, key=f"{key}.peaks.{n}") for n, v in peaks.items()},
-            field_size=float(c["field_size"]) if c.get("field_size") else None,
+            columns=parse_column_map(c.columns, source=src, key=f"{key}.columns"),
+            centre=_sky(c.centre, source=src, key=f"{key}.centre"),
+            z_lens=lens_redshift(c.z_lens, source=src, key=f"{key}.z_lens"),
+            peaks={n: _sky(v, source=src, key=f"{key}.peaks.{n}") for n, v in c.peaks.items()},
+            field_size=field_size(c.field_size, source=src, key=f"{key}.field_size"),
             priors=priors,
-            model_overrides=copy.deepcopy(c.get("model_overrides") or {}),
-            seed=int(c.get("seed", i)),
+            model_overrides=copy.deepcopy(c.model_overrides or {}),
+            seed=i if c.seed is None else c.seed,
             source=src,
         )
         cl.model()  # validate the generated model now
@@ -214,6 +218,25 @@ def load_clusters(path: str | Path) -> tuple[list[Cluster], str]:
     if len(set(names)) != len(names):
         raise BayeswlInputError("cluster names must be unique", source=src, key="clusters")
     return out, path.read_text()
+
+
+def lens_redshift(raw: object, *, source: str, key: str) -> float:
+    """A cluster's redshift, in (0, 10)."""
+    z = to_value(raw, "", key=key, source=source)
+    if not 0 < z < 10:
+        raise BayeswlInputError("must lie in (0, 10)", source=source, key=key, value=raw)
+    return z
+
+
+def field_size(raw: object, *, source: str, key: str) -> float | None:
+    """A catalogue's field side [arcsec] (a number or a quantity such as ``3 arcmin``), or
+    None (the catalogue's extent)."""
+    if raw is None:
+        return None
+    size = to_value(raw, "arcsec", key=key, source=source)
+    if not size > 0:
+        raise BayeswlInputError("must be positive", source=source, key=key, value=raw)
+    return size
 
 
 _FRAME_KEYS = ("columns", "centre", "field_size", "z_lens")
@@ -272,13 +295,8 @@ def load_sky_frame(
             source=src,
             key="centre",
         )
-    size = data.get("field_size")
-    size = None if size is None else to_value(size, "arcsec", key="field_size", source=src)
-    if size is not None and size <= 0:
-        raise BayeswlInputError("must be positive", source=src, key="field_size", value=size)
+    size = field_size(data.get("field_size"), source=src, key="field_size")
     z_lens = data.get("z_lens")
     if z_lens is not None:
-        z_lens = to_value(z_lens, "", key="z_lens", source=src)
-        if not 0 < z_lens < 10:
-            raise BayeswlInputError("must lie in (0, 10)", source=src, key="z_lens", value=z_lens)
+        z_lens = lens_redshift(z_lens, source=src, key="z_lens")
     return SkyFrame(columns, where, size, z_lens, src)
