@@ -42,9 +42,15 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
         "shear_profile_json",
         "attr",
         "JSON: binned g_t, g_× about the first halo at ml_polished, "
-        "errors, the model's g_t, χ² to zero (bayeswl.shear_profile)",
+        "errors, the model's g_t, χ² to zero, and `quadrupole` (the residual g_t's amplitude, "
+        "major-axis angle [deg], χ², p; bayeswl.shear_profile)",
     ),
-    ("warnings_json", "attr", "JSON list: sanity warnings (no detection, radial or cross shear)"),
+    (
+        "warnings_json",
+        "attr",
+        "JSON list: sanity warnings (no detection, radial or cross shear, a shape scatter that "
+        "names a χ/ε mix-up, an elliptical main halo left in the residuals; docs/conventions.md)",
+    ),
     ("information", "attr", "Kullback-Leibler information H [nats]"),
     ("ncall", "attr", "likelihood calls"),
     ("niter", "attr", "nested-sampling iterations"),

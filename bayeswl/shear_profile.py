@@ -116,8 +116,47 @@ def fitted_profile(
 
     g = model_g(theta)[0]
     band = None if draws is None or len(draws) == 0 else model_g(draws)
-    return shear_profile(loglike.x, loglike.y, loglike.e, centre, model_g=g,
-                         model_g_draws=band, **kw)  # fmt: skip
+    out = shear_profile(loglike.x, loglike.y, loglike.e, centre, model_g=g,
+                        model_g_draws=band, **kw)  # fmt: skip
+    out["quadrupole"] = tangential_quadrupole(loglike.x, loglike.y, loglike.e, centre, g)
+    return out
+
+
+def tangential_quadrupole(
+    x: np.ndarray,
+    y: np.ndarray,
+    chi: np.ndarray,
+    centre: tuple[float, float],
+    model_g: np.ndarray,
+    *,
+    r_min: float = 5.0,
+) -> dict:
+    """The angular quadrupole of the residual tangential shear about ``centre`` that a circular
+    model leaves where the halo is elliptical: a least-squares fit of
+    ε_t − g_t,model = g_t,model · A cos 2(φ − φ₀) over the galaxies of the weak regime
+    (|g_model| < 1, |χ| < 1, r > ``r_min`` arcsec), φ counter-clockwise from +x. The tangential
+    shear of an elliptical halo is largest along its major axis, so φ₀ estimates the major axis'
+    angle [deg, in (−90, 90]] and A its relative strength; χ² of (A cos 2φ₀, A sin 2φ₀) against
+    zero (2 degrees of freedom, the residuals' own scatter as noise) and its chance probability.
+    """
+    x0, y0 = centre
+    chi = np.asarray(chi, dtype=complex)
+    model_g = np.asarray(model_g, dtype=complex)
+    r = np.hypot(x - x0, y - y0)
+    use = (np.abs(chi) < 1.0) & (np.abs(model_g) < 1.0) & (r > r_min)
+    x, y = x[use], y[use]
+    rt, rx = tangential_cross(chi_to_epsilon(chi[use]) - model_g[use], x, y, x0, y0)
+    mt, _ = tangential_cross(model_g[use], x, y, x0, y0)
+    phi = np.arctan2(y - y0, x - x0)
+    design = np.column_stack([mt * np.cos(2 * phi), mt * np.sin(2 * phi)])
+    noise2 = float(np.var(np.concatenate([rt, rx]))) if rt.size else 0.0
+    fisher = design.T @ design
+    if rt.size < 3 or noise2 <= 0 or np.linalg.det(fisher) <= 0:
+        return {"amplitude": 0.0, "angle": 0.0, "chi2": 0.0, "p": 1.0, "n": int(rt.size)}
+    a, b = np.linalg.solve(fisher, design.T @ rt)
+    chi2 = float(np.array([a, b]) @ fisher @ np.array([a, b]) / noise2)
+    return {"amplitude": float(np.hypot(a, b)), "angle": float(0.5 * np.degrees(np.arctan2(b, a))),
+            "chi2": chi2, "p": float(stats.chi2.sf(chi2, 2)), "n": int(rt.size)}  # fmt: skip
 
 
 def main_centre(loglike, theta: np.ndarray) -> tuple[float, float]:
@@ -154,6 +193,10 @@ def _as(scatter: dict) -> str:
 
 #: observed / assumed scatter outside this range names a likely convention mix-up
 SCATTER_RANGE = (0.7, 1.4)
+#: shapes that scatter by less than this per component (after de-lensing) are idealised data —
+#: a noise-free simulation, whose small assumed σ (the paper's 0.01) regularises the fit — not a
+#: convention mix-up: real galaxies scatter by 0.2–0.3 per component, and ε read as χ halves that
+IDEALISED_SCATTER = 0.05
 
 
 def sanity_warnings(
@@ -161,7 +204,7 @@ def sanity_warnings(
 ) -> list[str]:
     """What a weak-lensing user would check, as sentences (empty when all is well)."""
     out = []
-    if scatter is not None and scatter["assumed"] > 0:
+    if scatter is not None and scatter["assumed"] > 0 and scatter["observed"] >= IDEALISED_SCATTER:
         ratio = scatter["observed"] / scatter["assumed"]
         if ratio < SCATTER_RANGE[0]:
             out.append(
@@ -202,5 +245,16 @@ def sanity_warnings(
             f"the cross shear about the fitted centre is not zero (χ²_× = "
             f"{profile['chi2_x']:.1f} for {profile['dof']} bins, p = {profile['p_x']:.1g}"
             + (")" if t_signal else "; and no tangential signal)")
+        )
+    quad = profile.get("quadrupole")
+    if quad is not None and quad["p"] < SIGNAL_P:
+        out.append(
+            f"the tangential shear about the fitted centre varies with angle as the model does "
+            f"not (residual ∝ cos 2(φ − {quad['angle']:.0f}°) at {quad['amplitude']:.2f} of the "
+            f"model's g_t, χ² = {quad['chi2']:.1f} for 2, p = {quad['p']:.1g}): the main halo "
+            f"looks elliptical with its major axis near {quad['angle']:.0f}° from +x (or a halo "
+            "the model lacks lies that way); a circular model then pulls the other halos' "
+            "positions (docs/reproduction.md, Fig. 4): fit an elliptical main halo "
+            "(models/enfw_main_sub.yaml) and compare the evidence"
         )
     return out

@@ -27,15 +27,17 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 RECORD = REPO / "tests" / "data" / "posterior_digests.json"
 
-#: (run file, realisation): an intrinsic-χ calibration task, an SIS/SIE one and a noisy
-#: per-galaxy p(z) one. Not the ε survey task (runs/sbc_nfw_epsilon_survey_paper_range.yaml
-#: r0): its ln Z differs in the last bit (3e-14) between two checkouts of the same code on one
-#: machine (the same catalogue to the bit; each checkout repeats its own value), which an exact
-#: digest cannot tolerate; found 2026-12-23, cause not found (an alignment-dependent sum?)
+#: (run file, realisation): an intrinsic-χ calibration task, an SIS/SIE one, a noisy per-galaxy
+#: p(z) one and an ε survey one. (The ε task was left out on 2026-12-23 because its ln Z differed
+#: in the last bit between two checkouts of one commit; on 2026-12-24 three checkouts of 2a4a38a
+#: — /work/main with its numba cache, a new worktree, a fresh clone compiling from nothing — gave
+#: the same samples, weights and ln Z to the bit, so the earlier difference is taken to have been
+#: a stale compiled kernel, which ``bayeswl._numba`` now invalidates by source hash.)
 TASKS = (
     ("runs/sbc_nfw_paper_range.yaml", 0),
     ("runs/sbc_sie_main_sub.yaml", 0),
     ("runs/sbc_nfw_noise_pz_paper_range.yaml", 1),
+    ("runs/sbc_nfw_epsilon_survey_paper_range.yaml", 0),
 )
 
 

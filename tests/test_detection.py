@@ -159,3 +159,62 @@ def test_shapes_of_the_wrong_convention_are_named(table):
     res = fit_catalogue(t, model_from_dict(MODEL, source="m"), progress=False)
     said = json.loads(res.attrs["warnings_json"])
     assert len(said) == 1 and "set ellipticity: epsilon" in said[0], said
+
+
+def test_noise_free_shapes_fitted_with_a_small_sigma_are_not_called_a_convention_mix_up():
+    """Round sources (σ_int = 0, the paper's noise-free test) de-lensed by the truth scatter by
+    nothing, against the 0.01 the fit assumes (ratio ≈ 0): that is idealised data, not ε read as
+    χ (which gives ≈ 0.5 at a real galaxy scatter), so no scatter warning; ε read as χ at
+    σ_int = 0.3 still gets one."""
+    from bayeswl.shear_profile import IDEALISED_SCATTER, shape_scatter
+
+    f = {**FIELD, "galaxies": {**FIELD["galaxies"], "sigma_int": 0.0}}
+    t = simulate(field_from_dict(f), 0)
+    model = {**MODEL, "likelihood": {"sigma_int": 0.01}}
+    space = ModelSpace(model_from_dict(model, source="m"))
+    lk = build_likelihood(space, t)
+    theta = np.array([{"h.x": 3.0, "h.y": -2.0, "h.m200": 1e15}[n] for n in space.names])
+    scatter = shape_scatter(lk, theta)
+    assert scatter["observed"] < 1e-6 and scatter["assumed"] == pytest.approx(0.01)
+    prof = shear_profile(lk.x, lk.y, lk.e, (3.0, -2.0))
+    assert not [w for w in sanity_warnings(prof, 50.0, scatter) if "scatter" in w]
+    halved = {"observed": 0.5 * 0.3, "assumed": 0.3, "convention": "chi"}
+    assert halved["observed"] >= IDEALISED_SCATTER
+    assert [w for w in sanity_warnings(prof, 50.0, halved) if "set ellipticity: epsilon" in w]
+
+
+@pytest.mark.parametrize("angle", [30.0, 120.0, -45.0])
+def test_a_circular_model_of_an_elliptical_halo_leaves_a_quadrupole_along_its_major_axis(angle):
+    """Round sources lensed by a PE-NFW (ε 0.2) and compared with the circular NFW of the same
+    mass: the residual tangential shear peaks along the major axis (`angle`, mod 180°); the
+    circular halo's own shear leaves nothing; with σ_int 0.3 the warning names the axis."""
+    from bayeswl.shear_profile import SIGNAL_P, tangential_quadrupole
+
+    base = {"name": "f", "seed": 5, "z_lens": 0.6,
+            "galaxies": {"density": 80, "field_size": 200, "sigma_int": 0.0}}  # fmt: skip
+    circ = {"main": {"profile": "nfw", "x": 0, "y": 0, "m200": 8e14, "c200": 4.0}}
+    ell = {"main": {**circ["main"], "profile": "pe_nfw", "ellipticity": 0.2, "angle": angle}}
+
+    def shapes(halos, sigma_int=0.0):
+        f = {**base, "halos": halos, "galaxies": {**base["galaxies"], "sigma_int": sigma_int}}
+        t = simulate(field_from_dict(f), 0)
+        col = {c: np.asarray(t[c]) for c in ("x", "y", "e1", "e2", "g1", "g2")}
+        return col["x"], col["y"], col["e1"] + 1j * col["e2"], col["g1"] + 1j * col["g2"]
+
+    x, y, chi_c, g_c = shapes(circ)
+    xe, ye, chi_e, _ = shapes(ell)
+    assert np.array_equal(x, xe) and np.array_equal(y, ye)  # the same galaxies
+    assert tangential_quadrupole(x, y, chi_c, (0.0, 0.0), g_c)["amplitude"] < 1e-12
+    q = tangential_quadrupole(x, y, chi_e, (0.0, 0.0), g_c)
+    assert abs((q["angle"] - angle + 90.0) % 180.0 - 90.0) < 3.0, q
+    assert q["p"] < 1e-100
+    x, y, chi_n, _ = shapes(ell, 0.3)
+    prof = shear_profile(x, y, chi_n, (0.0, 0.0), model_g=g_c)
+    prof["quadrupole"] = q_n = tangential_quadrupole(x, y, chi_n, (0.0, 0.0), g_c)
+    assert q_n["p"] < SIGNAL_P
+    said = [w for w in sanity_warnings(prof, 50.0) if "looks elliptical" in w]
+    assert len(said) == 1 and f"near {q_n['angle']:.0f}°" in said[0]
+    x, y, chi_n, _ = shapes(circ, 0.3)
+    prof = shear_profile(x, y, chi_n, (0.0, 0.0), model_g=g_c)
+    prof["quadrupole"] = tangential_quadrupole(x, y, chi_n, (0.0, 0.0), g_c)
+    assert not [w for w in sanity_warnings(prof, 50.0) if "looks elliptical" in w]

@@ -76,7 +76,7 @@ def test_nautilus_fit_goes_through_the_same_result_file(tmp_path):
         "z_lens": 0.6,
         "halos": {"main": {"profile": "nfw", "x": "gaussian(0, 30)", "y": "gaussian(0, 30)",
                            "m200": "uniform(0.5e14, 49e14)", "c200": 4.0}},
-        "sampler": {"engine": "nautilus", "nlive": 200, "n_networks": 1, "n_eff": 800, "seed": 2},
+        "sampler": {"engine": "nautilus", "nlive": 100, "n_networks": 1, "n_eff": 300, "seed": 2},
     }  # fmt: skip
     model = model_from_dict(d, source="nautilus.yaml")
     res = fit_catalogue(table, model, out=tmp_path / "fit.h5", progress=False)

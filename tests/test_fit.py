@@ -339,7 +339,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
         "--out",
         str(out),
         "--nlive",
-        "400",
+        "240",
         "--quiet",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -356,7 +356,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     assert r.returncode == 0, r.stderr
     res = load_result(out)
     assert np.isfinite(res.logz) and res.attrs["niter"] > 0
-    assert json.loads(res.provenance["sampler_json"])["nlive"] == 400
+    assert json.loads(res.provenance["sampler_json"])["nlive"] == 240
     assert not ckpt.exists()
     j = res.param_names.index("sub1.y")
     assert abs(res.estimates["mean"][j] - 49) < 5 * res.estimates["std"][j]

@@ -14,7 +14,8 @@ from .conftest import REPO
 sys.path.insert(0, str(REPO / "benchmarks"))
 import posterior_digests as pd  # noqa: E402
 
-#: the cheap tasks in the default suite (~10 CPU-s each); the noisy one is slow (~60 CPU-s)
+#: the cheap tasks in the default suite (~10 CPU-s each); the noisy p(z) (~60 CPU-s) and ε
+#: survey (~45 CPU-s) ones are slow
 CHEAP = {"runs/sbc_nfw_paper_range.yaml", "runs/sbc_sie_main_sub.yaml"}
 
 

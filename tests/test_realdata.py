@@ -1,5 +1,6 @@
 """Real-data path: sky catalogues, conventions, projection round trip, clusters, bulleticity."""
 
+import re
 import warnings
 
 import astropy.units as u
@@ -236,10 +237,31 @@ def test_cluster_file_errors(tmp_path):
     )
     with pytest.raises(BayeswlInputError, match=r"clusters\[0\]\.peaks: peaks need at least"):
         load_clusters(bad)
+    good = bad.read_text().replace("peaks: {sub1:", "peaks: {main:")
+    bad.write_text(good + "    field_size: 3 arcmin\n    z_lens: 0.3\n")
+    (c,), _ = load_clusters(bad)
+    assert (c.field_size, c.z_lens, c.seed) == (180.0, 0.3, 0)
+    for extra, fragment in (
+        ("z_lens: high", "clusters[0].z_lens"),
+        ("z_lens: 12", "clusters[0].z_lens: must lie in (0, 10)"),
+        ("field_size: 3 kg", "clusters[0].field_size"),
+        ("seed: true", "clusters[0].seed"),
+        ("colour: red", "clusters[0].colour: unknown key"),
+    ):
+        bad.write_text(good + f"    {extra}\n")
+        with pytest.raises(BayeswlInputError, match=re.escape(fragment)) as exc:
+            load_clusters(bad)
+        assert "\n" not in str(exc.value)
+    bad.write_text("clusters: []\n")
+    with pytest.raises(BayeswlInputError, match="clusters"):
+        load_clusters(bad)
 
 
+@pytest.mark.slow
 def test_bulleticity_recovers_injected_offset(tmp_path):
-    """30 simulated clusters (shipped in tests/data) with b_r = +2″, b_t = 0."""
+    """30 simulated clusters (shipped in tests/data) with b_r = +2″, b_t = 0 (slow: 30 fits,
+    ~100 CPU-s; the default suite runs the same pipeline on two of them in
+    test_bulleticity_rerun_refits_a_cluster_whose_catalogue_changed)."""
     from bayeswl.realdata.fit_clusters import run_bulleticity
 
     with warnings.catch_warnings():
@@ -277,7 +299,11 @@ def test_bulleticity_rerun_refits_a_cluster_whose_catalogue_changed(tmp_path, ca
     path = tmp_path / "clusters.yaml"
     path.write_text(yaml.safe_dump(spec))
     out = tmp_path / "out"
-    run_bulleticity(path, out, workers=1, progress=False)
+    first = run_bulleticity(path, out, workers=1, progress=False)
+    assert (out / "report/bulleticity.md").exists()
+    assert (out / "report/bulleticity.png").read_bytes()[:4] == b"\x89PNG"
+    # proper kpc per arcsec at z = 0.6 (H0 = 70, Ωm = 0.3)
+    assert first["stack"]["ml"]["kpc_per_arcsec_mean"] == pytest.approx(6.68, rel=0.01)
     results = {c["name"]: out / f"results/{c['name']}/data/{c['name']}_model/r0000.h5"
                for c in spec["clusters"]}  # fmt: skip
     before = {n: p.stat().st_mtime_ns for n, p in results.items()}
