@@ -202,9 +202,27 @@ def _cmd_demo(a) -> int:
 
 
 def _cmd_batch(a) -> int:
-    from .batch.driver import run_batch_cli
+    from .batch.driver import run_batch
+    from .batch.runspec import load_run
 
-    return run_batch_cli(a)
+    run = load_run(a.run).shrink(realisations=a.realisations, masses=a.masses, configs=a.configs)
+    run = run.with_likelihood_form(a.form)
+    summary = run_batch(
+        run,
+        Path(a.out),
+        workers=a.workers,
+        dask=a.dask,
+        scheduler=a.scheduler,
+        progress=False if a.quiet else None,
+        keep_catalogues=a.keep_catalogues,
+        nlive=a.nlive,
+        restart=a.restart,
+    )
+    print(
+        f"{a.out}: {summary['done']}/{summary['total']} tasks done "
+        f"({summary['ran']} run now, {summary['failed']} failed)"
+    )
+    return 0 if summary["failed"] == 0 and summary["done"] == summary["total"] else 1
 
 
 def _cmd_status(a) -> int:

@@ -12,7 +12,7 @@ from ..catalogue import write_catalogue
 from ..errors import BayeswlInputError, raise_if_terminated
 from ..results import write_result
 from .executors import choose_executor
-from .runspec import RunSpec, load_run
+from .runspec import RunSpec
 from .store import RunStore
 from .tasks import execute, make_tasks, task_payload
 
@@ -148,24 +148,3 @@ def _disk_full(exc: BaseException) -> bool:
     return isinstance(exc, OSError) and (
         exc.errno in (errno.ENOSPC, errno.EDQUOT) or "No space left" in text or "errno = 28" in text
     )
-
-
-def run_batch_cli(a) -> int:
-    run = load_run(a.run).shrink(realisations=a.realisations, masses=a.masses, configs=a.configs)
-    run = run.with_likelihood_form(a.form)
-    summary = run_batch(
-        run,
-        Path(a.out),
-        workers=a.workers,
-        dask=a.dask,
-        scheduler=a.scheduler,
-        progress=False if a.quiet else None,
-        keep_catalogues=a.keep_catalogues,
-        nlive=a.nlive,
-        restart=a.restart,
-    )
-    print(
-        f"{a.out}: {summary['done']}/{summary['total']} tasks done "
-        f"({summary['ran']} run now, {summary['failed']} failed)"
-    )
-    return 0 if summary["failed"] == 0 and summary["done"] == summary["total"] else 1
