@@ -5,7 +5,7 @@ To add a profile: subclass :class:`HaloProfile` in a new module of this package,
 positions, decorate with :func:`register`, and import the module here (``docs/profiles.md``).
 """
 
-from . import isothermal, nfw, pe_nfw  # noqa: F401  (registration side effect)
+from . import einasto, isothermal, nfw, pe_nfw  # noqa: F401  (registration side effect)
 from .base import (
     R_MIN_ARCSEC,
     HaloProfile,

@@ -1,0 +1,112 @@
+"""Einasto halo: a profile without closed-form lensing, through :class:`RadialTable`.
+
+ρ(r) = ρ₋₂ exp(−(2/α)[(r/r₋₂)^α − 1]) (Einasto 1965; Navarro et al. 2004), with r₋₂ = r200c/c200
+the radius where the logarithmic slope is −2 (NFW's r_s) and ρ₋₂ fixed by the mass within
+r200c: M200c = 4π ρ₋₂ r₋₂³ I(c), I(c) = (e^{2/α}/α)(α/2)^{3/α} γ(3/α, (2/α)c^α) (γ the lower
+incomplete gamma function). With X = R/r₋₂ the projected density is Σ = ρ₋₂ r₋₂ s(X),
+
+    s(X) = 2 ∫₀^∞ exp(−(2/α)[(X² + ζ²)^{α/2} − 1]) dζ,
+
+computed by Gauss–Legendre quadrature in ln ζ and tabulated once per α (cached per process):
+κ = κ_s s(X), γ_t = κ_s (s̄ − s), κ_s = ρ₋₂ r₋₂ / Σ_crit,∞ (β = 1). α ≈ 0.17–0.2 for cluster
+halos (Gao et al. 2008). No compiled kernel: models with an Einasto halo use the numpy
+likelihood, and each distinct α costs a table (~0.1 s), so α is best fixed (``alpha: 0.18``).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ..cosmology import LensGeometry, r200_from
+from .base import HaloProfile, batch_params, offsets, register, tangential_to_complex
+from .radial_table import RadialTable
+
+#: Gauss–Legendre panels and nodes per panel of the line-of-sight integral in ln ζ
+_PANELS, _PANEL_NODES = 64, 16
+#: the integral runs from ζ = 1e-12 to where the exponent has fallen by 80 (e^-80)
+_ZETA_MIN, _TAIL = 1e-12, 80.0
+
+
+def einasto_surface_density(x: np.ndarray, alpha: float) -> np.ndarray:
+    """s(X) = Σ / (ρ₋₂ r₋₂) of an Einasto profile of shape ``alpha`` at X = R/r₋₂ > 0."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    zeta_max = (1.0 + 0.5 * alpha * _TAIL + np.max(x) ** alpha) ** (1.0 / alpha)
+    edges = np.linspace(np.log(_ZETA_MIN), np.log(zeta_max), _PANELS + 1)
+    t, w = np.polynomial.legendre.leggauss(_PANEL_NODES)
+    half = 0.5 * np.diff(edges)[:, None]
+    v = (0.5 * (edges[:-1] + edges[1:])[:, None] + half * t[None, :]).ravel()
+    wv = (half * w[None, :]).ravel()
+    zeta = np.exp(v)
+    out = np.empty(x.shape)
+    for i in range(0, x.size, 512):  # (512, nodes) at a time
+        xi = x[i : i + 512, None]
+        r_alpha = (xi * xi + zeta[None, :] ** 2) ** (0.5 * alpha)
+        f0 = np.exp(-(2.0 / alpha) * (xi[:, 0] ** alpha - 1.0))  # ∫₀^ζ_min, integrand flat
+        f = np.exp(-(2.0 / alpha) * (r_alpha - 1.0))
+        out[i : i + 512] = 2.0 * (f0 * _ZETA_MIN + (f * zeta[None, :]) @ wv)
+    return out
+
+
+def einasto_mass_integral(c: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """I(c) = ∫₀^c x² exp(−(2/α)(x^α − 1)) dx, so that M(<c r₋₂) = 4π ρ₋₂ r₋₂³ I(c)."""
+    from scipy.special import gamma, gammainc
+
+    c, alpha = np.asarray(c, dtype=float), np.asarray(alpha, dtype=float)
+    s = 3.0 / alpha
+    return (
+        (np.exp(2.0 / alpha) / alpha)
+        * (alpha / 2.0) ** s
+        * gamma(s)
+        * gammainc(s, (2.0 / alpha) * c**alpha)
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def einasto_table(alpha: float) -> RadialTable:
+    """The lensing table of shape ``alpha`` (one per α and process)."""
+    return RadialTable(lambda x: einasto_surface_density(x, alpha))
+
+
+def einasto_scales(m200, c200, alpha, geometry: LensGeometry):
+    """θ₋₂ [arcsec] and κ_s = ρ₋₂ r₋₂ / Σ_crit,∞ of Einasto halos (massless: κ_s = 0)."""
+    m200, c200, alpha = (np.asarray(a, dtype=float) for a in (m200, c200, alpha))
+    good = (m200 > 0) & (c200 > 0)
+    m, c = np.where(good, m200, 1.0), np.where(good, c200, 1.0)
+    r_s = r200_from(m, geometry.rho_crit) / c
+    rho_s = m / (4.0 * np.pi * r_s**3 * einasto_mass_integral(c, alpha))
+    return r_s * geometry.mpc_to_arcsec, np.where(good, rho_s * r_s / geometry.sigma_crit_inf, 0.0)
+
+
+@register
+class Einasto(HaloProfile):
+    """Spherical Einasto halo of mass M200c, concentration c200 = r200c/r₋₂ and shape α."""
+
+    name = "einasto"
+    family = "einasto"
+    params = ("x", "y", "m200", "c200", "alpha")
+    concentration_param = "c200"
+    example = {"x": 3.0, "y": -2.0, "m200": 8e14, "c200": 4.0, "alpha": 0.18}
+    units = {"x": "arcsec", "y": "arcsec", "m200": "solMass", "c200": "", "alpha": ""}
+    bounds = {
+        "x": (-np.inf, np.inf),
+        "y": (-np.inf, np.inf),
+        "m200": (0.0, np.inf),
+        "c200": (1e-3, 1e3),
+        "alpha": (0.05, 1.0),
+    }
+
+    def kappa_gamma(self, x, y, beta, geometry, params):
+        x0, y0, m200, c200, alpha = batch_params(params, self.params)
+        theta_s, kappa_s = einasto_scales(m200, c200, alpha, geometry)
+        dx, dy, r = offsets(x, y, x0, y0)
+        X = r / theta_s
+        alpha = np.broadcast_to(alpha, (X.shape[0], 1))
+        s, mean = np.empty(X.shape), np.empty(X.shape)
+        for a in np.unique(alpha):  # one table per distinct shape
+            rows = alpha[:, 0] == a
+            s[rows], mean[rows] = einasto_table(float(a))(X[rows])
+        kappa = kappa_s * s * beta
+        gamma_t = kappa_s * (mean - s) * beta
+        return kappa, tangential_to_complex(gamma_t, dx, dy, r)
