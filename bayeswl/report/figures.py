@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from ..cosmology import LensGeometry  # noqa: E402
 from ..estimators import CREDIBLE_LEVELS  # noqa: E402
 from ..lensing import halos_from_truth, reduced_shear, total_kappa_gamma  # noqa: E402
+from ..profiles import get_profile  # noqa: E402
 
 CORNER_LEVELS = CREDIBLE_LEVELS
 
@@ -46,6 +47,7 @@ def shear_whiskers(
     fig, ax = plt.subplots(figsize=(6.2, 6))
     _whiskers(ax, gx.ravel(), gy.ravel(), amp, ang, scale)
     for name, s in truth.items():
+        mass = s[get_profile(s["profile"]).mass_param]  # the profile's own mass parameter
         ax.plot(
             s["x"],
             s["y"],
@@ -53,7 +55,7 @@ def shear_whiskers(
             mfc="none",
             ms=14,
             mew=1.5,
-            label=f"{name}: {s['profile']} M200 = {s['m200'] / 1e14:.3g}×10¹⁴ M☉",
+            label=f"{name}: {s['profile']} M200 = {mass / 1e14:.3g}×10¹⁴ M☉",
         )
     _mark_fit(ax, result)
     _finish_whisker_map(
