@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import AfterValidator, BeforeValidator, Field, StrictBool, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, StrictBool
 
 from ..config import (
     Float,
@@ -212,15 +212,18 @@ class RunSpec:
         no prior is re-centred (calibration runs, ``recentre_priors: false``) every task fits
         the same model, parsed once; re-centred priors are a model per truth."""
         d = self.model_dict(model, truth)
+
+        def parse():
+            return model_from_dict(
+                d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
+            )
+
+        if self.recentre_priors and truth:
+            return parse()
         key = json.dumps(d, sort_keys=True, default=str)
-        if key in self._parsed:
-            return self._parsed[key]
-        parsed = model_from_dict(
-            d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
-        )
-        if not self.recentre_priors or not truth:
-            self._parsed[key] = parsed
-        return parsed
+        if key not in self._parsed:
+            self._parsed[key] = parse()
+        return self._parsed[key]
 
 
 #: main-halo masses a study may ask for [M_sun]
@@ -282,6 +285,10 @@ def _name_text(v: object) -> object:
     return str(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
 
 
+def _as_list(v: object) -> object:
+    return [v] if isinstance(v, str) else v
+
+
 def _at_least_one(v: list[str]) -> list[str]:
     if not v:
         raise ValueError("a run needs at least one model")
@@ -307,18 +314,11 @@ class RunFile(Strict):
     masses: Masses | None = None
     mass_ratio: Annotated[Float, Field(gt=0, lt=1)] = 0.1
     realisations: Realisations = 1
-    models: Annotated[list[str], AfterValidator(_at_least_one)]
+    models: Annotated[list[str], BeforeValidator(_as_list), AfterValidator(_at_least_one)]
     model_overrides: dict[str, Any] | None = None
     recentre_priors: StrictBool | None = None
     sampler: dict[str, Any] | None = None
     calibration: CalibrationSpec | None = None
-
-    @model_validator(mode="before")
-    @classmethod
-    def _one_model_as_a_list(cls, data: Any) -> Any:
-        if isinstance(data, dict) and isinstance(data.get("models"), str):
-            return {**data, "models": [data["models"]]}
-        return data
 
     def check_grid(self, *, source: str) -> None:
         """A study has masses; a calibration run draws them and never re-centres priors."""

@@ -10,7 +10,8 @@ incomplete gamma function). With X = R/r₋₂ the projected density is Σ = ρ�
 computed by Gauss–Legendre quadrature in ln ζ and tabulated once per α (cached per process):
 κ = κ_s s(X), γ_t = κ_s (s̄ − s), κ_s = ρ₋₂ r₋₂ / Σ_crit,∞ (β = 1). α ≈ 0.17–0.2 for cluster
 halos (Gao et al. 2008). No compiled kernel: models with an Einasto halo use the numpy
-likelihood, and each distinct α costs a table (~0.1 s), so α is best fixed (``alpha: 0.18``).
+likelihood, and each distinct α costs a table (~0.6 CPU-s), so α is best fixed (``alpha:
+0.18``).
 """
 
 from __future__ import annotations
