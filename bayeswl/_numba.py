@@ -17,6 +17,8 @@ import hashlib
 import os
 import re
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 try:
@@ -30,6 +32,27 @@ except Exception:  # pragma: no cover - exercised by the fallback test (numba hi
     )
 
 HAVE_NUMBA = numba is not None
+_compiled = HAVE_NUMBA
+
+
+def use_compiled() -> bool:
+    """Whether the compiled kernels are used: numba is there and no :func:`numpy_reference`
+    block is open. Every layer that has a compiled and a numpy path asks this one switch."""
+    return _compiled
+
+
+@contextmanager
+def numpy_reference() -> Iterator[None]:
+    """Within the block every layer takes its numpy path (likelihoods built there are the
+    numpy :class:`~bayeswl.likelihood.ShearLikelihood`, NFW's f and h the numpy formulas): the
+    reference the compiled kernels are tested against, and the bench's baseline."""
+    global _compiled
+    old, _compiled = _compiled, False
+    try:
+        yield
+    finally:
+        _compiled = old
+
 
 #: where the fingerprint of the kernel sources is kept, beside numba's in-tree cache files
 STAMP_NAME = "numba_kernels.sha256"

@@ -53,8 +53,8 @@ def _baseline():
 
 
 def bench_physics(quick: bool) -> dict:
+    from ._numba import numpy_reference
     from .lensing import reduced_shear, total_kappa_gamma
-    from .profiles import nfw as nfw_mod
 
     cat, _, space, like = _baseline()
     x, y = np.asarray(cat["x"]), np.asarray(cat["y"])
@@ -72,14 +72,10 @@ def bench_physics(quick: bool) -> dict:
         singles = [space.halos(theta[i : i + 1]) for i in range(k)]
 
         def per_point(singles=singles):
-            old = nfw_mod.USE_COMPILED
-            nfw_mod.USE_COMPILED = False
-            try:
+            with numpy_reference():
                 for h in singles:
                     kap, gam = total_kappa_gamma(h, x, y, beta, space.geometry)
                     reduced_shear(kap, gam)
-            finally:
-                nfw_mod.USE_COMPILED = old
 
         batched()
         reps = 3 if quick else (7 if k < 1024 else 3)
@@ -110,7 +106,7 @@ def bench_likelihood(quick: bool) -> dict:
     """ln L per point of the baseline 2-halo model: compiled exact form (shipped), compiled
     option 7 (interleaved with it, for the ratio), one point at a time, and the numpy path."""
     from . import likelihood as lk
-    from .profiles import nfw as nfw_mod
+    from ._numba import numpy_reference
 
     _, _, space, like = _baseline()
     opt7 = lk.CompiledLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, "option7")
@@ -126,13 +122,9 @@ def bench_likelihood(quick: bool) -> dict:
         t_opt7.append(_median_time(lambda: opt7.batch(theta), 1) / len(theta))
     t_batch, t_o7 = float(np.median(t_exact)), float(np.median(t_opt7))
     t_single = _median_time(lambda: [like(t) for t in theta[:256]], 3) / 256
-    old = nfw_mod.USE_COMPILED
-    nfw_mod.USE_COMPILED = False
-    try:
+    with numpy_reference():
         t_numpy = _median_time(lambda: [ref(t) for t in theta[:256]], 1 if quick else 3) / 256
         t_numpy_batch = _median_time(lambda: ref.batch(theta), 1 if quick else 3) / len(theta)
-    finally:
-        nfw_mod.USE_COMPILED = old
     pairs = like.e.size * len(space.config.halos)
     return {
         "path": f"{type(like).__name__} ({like.form})",

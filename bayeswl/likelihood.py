@@ -33,7 +33,7 @@ from typing import get_args
 import numpy as np
 
 from . import epsilon_density, epsilon_selection, noise
-from ._numba import HAVE_NUMBA
+from ._numba import use_compiled
 from .catalogue import DroppedRowsWarning
 from .config import LikelihoodSpec
 from .errors import BayeswlInputError
@@ -60,9 +60,6 @@ from .shape_kernels import (
 #: the likelihood forms a model may ask for (``likelihood.form``), as the model file's schema
 #: lists them; checked again here for likelihoods built in Python with an explicit ``form``
 FORMS = get_args(LikelihoodSpec.model_fields["form"].annotation)
-
-#: Use the compiled kernels when every profile has one (tests switch it off for the reference).
-USE_COMPILED = HAVE_NUMBA
 
 #: A point of a noisy exact form (χ convolved, or ε) whose ln L, taken with the lower-order
 #: rule next to critical curves (``SCREEN_CODE`` of bayeswl.noise, bayeswl.epsilon_density), is
@@ -430,8 +427,9 @@ class CompiledLikelihood(ShearLikelihood):
 
 
 def compiled_available(space: ModelSpace) -> bool:
-    """Whether every profile of the model has a compiled kernel (and numba is there)."""
-    return USE_COMPILED and all(type(p).kernel is not None for p in space.profiles)
+    """Whether every profile of the model has a compiled kernel and compiled kernels are in use
+    (numba is there, outside :func:`bayeswl._numba.numpy_reference`)."""
+    return use_compiled() and all(type(p).kernel is not None for p in space.profiles)
 
 
 @dataclass

@@ -10,6 +10,7 @@ import pytest
 from bayeswl import epsilon_density as ed
 from bayeswl import likelihood as lk
 from bayeswl import likelihood_inputs
+from bayeswl._numba import numpy_reference
 from bayeswl.config import field_from_dict, load_field, model_from_dict, read_yaml
 from bayeswl.errors import BayeswlInputError
 from bayeswl.lensing import (
@@ -145,22 +146,22 @@ def test_simulated_epsilon_catalogue_is_lensed_in_epsilon():
     assert abs(np.std(comps) / SI - 1) < 4 / math.sqrt(2 * comps.size)
 
 
-def test_compiled_epsilon_kernel_equals_the_numpy_path(monkeypatch):
+def test_compiled_epsilon_kernel_equals_the_numpy_path():
     table = simulate(_epsilon_field(pixel_noise=0.08, noise_form="gaussian"), 1)
     space = _epsilon_model()
     rng = np.random.default_rng(5)
     theta = space.transform(rng.uniform(size=(24, space.ndim)))
     fast = lk.build_likelihood(space, table)
     assert isinstance(fast, lk.CompiledLikelihood) and fast.epsilon
-    monkeypatch.setattr(lk, "USE_COMPILED", False)
-    slow = lk.build_likelihood(space, table)
+    with numpy_reference():
+        slow = lk.build_likelihood(space, table)
     a, b = fast.batch(theta), slow.batch(theta)
     ok = np.isfinite(b)
     assert ok.sum() > 10 and np.array_equal(np.isfinite(a), ok)
     assert np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok])) < 1e-8
 
 
-def test_screened_epsilon_points_keep_the_full_order_rule_where_it_matters(monkeypatch):
+def test_screened_epsilon_points_keep_the_full_order_rule_where_it_matters():
     """ε shapes with noise: prior draws far below no lens take order 8 next to critical curves
     (≤ 1 in ln p a lowered galaxy, the bound measured against orders 32/64 in
     epsilon_density.py); every other point equals the full-order likelihood to the bit."""
@@ -170,8 +171,8 @@ def test_screened_epsilon_points_keep_the_full_order_rule_where_it_matters(monke
     truth = table.meta["truth"]
     theta = np.vstack([theta, [truth[n.split(".")[0]][n.split(".")[1]] for n in space.names]])
     fast = lk.build_likelihood(space, table)
-    monkeypatch.setattr(lk, "USE_COMPILED", False)
-    slow = lk.build_likelihood(space, table)
+    with numpy_reference():
+        slow = lk.build_likelihood(space, table)
     kap, gam = fast.lensing(theta)
     with np.errstate(all="ignore"):
         codes = ed.method(gam.real, gam.imag, 1 - kap, fast._sn[None, :])

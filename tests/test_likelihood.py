@@ -11,6 +11,7 @@ from astropy.table import Table
 
 from bayeswl import likelihood as lk
 from bayeswl import shape_kernels
+from bayeswl._numba import numpy_reference, use_compiled
 from bayeswl.config import load_field, load_model, model_from_dict
 from bayeswl.errors import BayeswlInputError
 from bayeswl.lensing import (
@@ -223,7 +224,7 @@ def test_exact_form_at_and_near_the_critical_curve():
     root = np.sqrt(1 - np.abs(e) ** 2)
     den = transform_components(e.real, e.imag, 1.0, 0.0, 1.0, -1.0)[2]
     assert np.all(delens_log_jacobian(e.real, e.imag, root, 1.0, 0.0, 1.0, den) == -np.inf)
-    if lk.USE_COMPILED:
+    if use_compiled():
         out = np.empty(1)
         ones, zeros = np.ones((1, 2)), np.zeros((1, 2))
         shape_kernels.shape_loglike_exact(
@@ -233,7 +234,7 @@ def test_exact_form_at_and_near_the_critical_curve():
         assert out[0] == -np.inf
 
 
-@pytest.mark.skipif(not lk.USE_COMPILED, reason="compiled path only")
+@pytest.mark.skipif(not use_compiled(), reason="compiled path only")
 def test_exact_reduction_blocks_that_underflow_fall_back_to_logarithms():
     """Galaxies at |g| = 1 − 1e-15, just outside the critical curve, each have a Jacobian
     factor ~1e-44, so a block of them underflows the running product; the kernel must then
@@ -297,9 +298,11 @@ def test_tables_error_bound():
         assert f == pytest.approx(nfw_f(np.sqrt(v)), rel=1e-12)
 
 
-def test_switch_off_compiled(catalogue, monkeypatch):
-    monkeypatch.setattr(lk, "USE_COMPILED", False)
-    assert type(lk.build_likelihood(_space("nfw_main_sub"), catalogue)) is lk.ShearLikelihood
+def test_switch_off_compiled(catalogue):
+    space = _space("nfw_main_sub")
+    with numpy_reference():
+        assert type(lk.build_likelihood(space, catalogue)) is lk.ShearLikelihood
+    assert type(lk.build_likelihood(space, catalogue)) is lk.CompiledLikelihood
 
 
 def test_simulated_shapes_round_trip_through_the_likelihood_transform(catalogue):
@@ -320,7 +323,7 @@ def test_falls_back_without_numba(tmp_path):
         "    warnings.simplefilter('always')\n"
         "    import bayeswl.likelihood as lk\n"
         "from bayeswl import _numba\n"
-        "assert not _numba.HAVE_NUMBA and not lk.USE_COMPILED\n"
+        "assert not _numba.HAVE_NUMBA and not _numba.use_compiled()\n"
         "assert any('numba unavailable' in str(x.message) for x in w)\n"
         "import numpy as np\n"
         "from bayeswl.config import load_field, load_model\n"

@@ -8,7 +8,7 @@ names a profile.
 import numpy as np
 import pytest
 
-from bayeswl import likelihood as lk
+from bayeswl._numba import use_compiled
 from bayeswl.cosmology import LensGeometry, make_cosmology
 from bayeswl.errors import BayeswlInputError
 from bayeswl.profiles import available_profiles, get_profile
@@ -59,7 +59,7 @@ def test_profile_declares_the_interface(name):
 @pytest.mark.parametrize("name", available_profiles())
 def test_compiled_kernel_equals_numpy(name):
     prof = get_profile(name)
-    if type(prof).kernel is None or not lk.USE_COMPILED:
+    if type(prof).kernel is None or not use_compiled():
         pytest.skip(f"{name} has no compiled kernel")
     x, y = _grid()
     params = _points(prof)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+from bayeswl._numba import numpy_reference
 from bayeswl.cosmology import LensGeometry
 from bayeswl.profiles import get_profile
 from bayeswl.profiles import nfw as nfw_mod
@@ -110,11 +111,11 @@ def test_batch_axis_equals_loop(geo):
         assert np.array_equal(k1[0], kb[k]) and np.array_equal(g1[0], gb[k])
 
 
-def test_compiled_and_numpy_paths_agree(geo, monkeypatch):
+def test_compiled_and_numpy_paths_agree(geo):
     x = np.concatenate([np.geomspace(1e-7, 50, 2000), 1 + np.linspace(-0.02, 0.02, 401)])
     f_c, h_c = nfw_mod.nfw_f_h(x)
-    monkeypatch.setattr(nfw_mod, "USE_COMPILED", False)
-    f_n, h_n = nfw_mod.nfw_f_h(x)
+    with numpy_reference():
+        f_n, h_n = nfw_mod.nfw_f_h(x)
     assert np.allclose(f_c, f_n, rtol=1e-12, atol=0)
     assert np.allclose(h_c, h_n, rtol=1e-11, atol=0)
 

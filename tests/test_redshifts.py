@@ -68,7 +68,7 @@ def test_simulated_photo_z_scatter():
 
 
 @pytest.mark.parametrize("noisy", [False, True])
-def test_one_node_at_the_true_beta_is_the_point_redshift_likelihood(noisy, monkeypatch):
+def test_one_node_at_the_true_beta_is_the_point_redshift_likelihood(noisy):
     t = simulate(_field(), 1)
     if not noisy:
         t.remove_column("sigma_e")
@@ -77,7 +77,6 @@ def test_one_node_at_the_true_beta_is_the_point_redshift_likelihood(noisy, monke
     point = lk.build_likelihood(space, t)
     beta = GEO.beta(np.asarray(t["z"], float))[:, None]
     for compiled in (True, False):
-        monkeypatch.setattr(lk, "USE_COMPILED", compiled)
         cls = lk.CompiledLikelihood if compiled else lk.ShearLikelihood
         mix = cls(space, point.x, point.y, point.e, beta, point.sigma, None,
                   point.sigma_noise, "chi", np.ones_like(beta))  # fmt: skip
@@ -88,18 +87,17 @@ def test_one_node_at_the_true_beta_is_the_point_redshift_likelihood(noisy, monke
         assert np.max(np.abs(a[ok] - b[ok])) < 1e-7 * np.max(np.abs(b[ok]))
 
 
-def assert_mixture_on_both_paths(monkeypatch, space, point, nodes, w, ellipticity, theta, want):
+def assert_mixture_on_both_paths(space, point, nodes, w, ellipticity, theta, want):
     """The likelihood of ``point``'s galaxies with β nodes (N, K) and weights w, compiled and
     numpy, equals ``want`` at θ to 1e-6 relative."""
     for compiled in (True, False):
-        monkeypatch.setattr(lk, "USE_COMPILED", compiled)
         cls = lk.CompiledLikelihood if compiled else lk.ShearLikelihood
         mix = cls(space, point.x, point.y, point.e, nodes, point.sigma, None,
                   point.sigma_noise, ellipticity, w)  # fmt: skip
         assert abs(float(mix.batch(theta)[0]) - want) < 1e-6 * abs(want)
 
 
-def test_two_node_mixture_against_per_galaxy_densities(monkeypatch):
+def test_two_node_mixture_against_per_galaxy_densities():
     """Each galaxy's density is w₁ p(e | β₁) + w₂ p(e | β₂): against noise.log_density of the
     two single-β lensing fields, summed by hand; compiled and numpy paths agree."""
     t = simulate(_field(), 2)
@@ -113,7 +111,7 @@ def test_two_node_mixture_against_per_galaxy_densities(monkeypatch):
     dens = [noise.log_density(point.e, b * g1[0], 1 - b * k1[0], 0.3, point.sigma_noise)
             for b in nodes.T]  # fmt: skip
     want = float(np.sum(np.logaddexp(np.log(0.3) + dens[0], np.log(0.7) + dens[1])))
-    assert_mixture_on_both_paths(monkeypatch, space, point, nodes, w, "chi", theta, want)
+    assert_mixture_on_both_paths(space, point, nodes, w, "chi", theta, want)
 
 
 def test_photometric_nodes_converge_to_the_whole_grid():
@@ -136,7 +134,7 @@ def test_photometric_nodes_converge_to_the_whole_grid():
     assert errors[2] < errors[0] and errors[2] < 0.1
 
 
-def test_redshift_inputs_from_the_catalogue(monkeypatch):
+def test_redshift_inputs_from_the_catalogue():
     t = simulate(_field(photo_z_error=0.05), 5)
     zg = np.linspace(0.0, 4.0, 81)
     t["z_err"] = 0.05 * (1 + np.asarray(t["z"]))

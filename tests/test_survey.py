@@ -1,6 +1,7 @@
 """Survey catalogues through every command: column maps, calibration columns, RA/Dec outputs."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -105,6 +106,17 @@ def test_centre_and_cluster_file(tmp_path):
     no_centre.write_text(yaml.safe_dump({"columns": {"ra": "RA"}}))
     with pytest.raises(BayeswlInputError, match="needs a centre"):
         load_sky_frame(no_centre)
+    for extra, fragment in (
+        ({"colour": "red"}, "map.yaml: colour: unknown key (allowed: columns, centre,"),
+        ({"z_lens": 12}, "map.yaml: z_lens: must lie in (0, 10)"),
+        ({"field_size": "3 kg"}, "map.yaml: field_size"),
+    ):
+        no_centre.write_text(
+            yaml.safe_dump({"columns": {"ra": "RA"}, "centre": "150.2, 2.3"} | extra)
+        )
+        with pytest.raises(BayeswlInputError, match=re.escape(fragment)) as exc:
+            load_sky_frame(no_centre)
+        assert "\n" not in str(exc.value)
     clusters = tmp_path / "clusters.yaml"
     cols = yaml.safe_load((EXAMPLE / "columns.yaml").read_text())
     clusters.write_text(

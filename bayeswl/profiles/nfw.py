@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._numba import njit
+from .._numba import njit, use_compiled
 from ..cosmology import LensGeometry, maccio08_concentration, r200_from
 from . import _nfw_radial as radial
 from ._nfw_radial import nfw_F, nfw_f, nfw_h  # noqa: F401  (the radial functions, re-exported)
@@ -28,13 +28,10 @@ from .base import (
     tangential_to_complex,
 )
 
-#: Use the numba kernel for f and h; tests switch it off to check the numpy path.
-USE_COMPILED = radial.HAVE_NUMBA
-
 
 def nfw_f_h(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """f(X) and h(X) together: compiled when numba is there (:data:`USE_COMPILED`), else numpy."""
-    if USE_COMPILED:
+    """f(X) and h(X) together: compiled where :func:`bayeswl._numba.use_compiled`, else numpy."""
+    if use_compiled():
         return radial.f_h_compiled(x)
     return nfw_f(x), nfw_h(x)
 

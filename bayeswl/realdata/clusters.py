@@ -76,6 +76,17 @@ class ClusterEntry(Strict):
     seed: Seed | None = None
 
 
+class FrameFile(Strict):
+    """A column-map file (``bayeswl fit --columns``): the column map, and optionally the
+    centre (``{ra: deg, dec: deg}`` or ``"RA,DEC"``), the field side and the lens redshift;
+    each value is checked by the helper that the cluster file's entries use."""
+
+    columns: dict[str, Any] | None = None
+    centre: Any = None
+    field_size: Any = None
+    z_lens: Any = None
+
+
 class ClusterFile(Strict):
     """A cluster file: ``defaults`` (any cluster key, and ``model`` priors) and ``clusters``."""
 
@@ -239,9 +250,6 @@ def field_size(raw: object, *, source: str, key: str) -> float | None:
     return size
 
 
-_FRAME_KEYS = ("columns", "centre", "field_size", "z_lens")
-
-
 def load_sky_frame(
     path: str | Path,
     *,
@@ -277,26 +285,20 @@ def load_sky_frame(
         c = chosen[0]
         where = parse_centre(centre) if centre else c.centre
         return SkyFrame(c.columns, where, c.field_size, c.z_lens, f"{src} [cluster {c.name}]")
-    for k in data:
-        if k not in _FRAME_KEYS:
-            raise BayeswlInputError(
-                f"unknown key (allowed: {', '.join(_FRAME_KEYS)}, or a cluster file's clusters)",
-                source=src,
-                key=k,
-            )
-    columns = parse_column_map(data.get("columns"), source=src)
+    frame = pydantic_validate(FrameFile, data, source=src, prefix="")
+    columns = parse_column_map(frame.columns, source=src)
     if centre is not None:
         where = parse_centre(centre)
-    elif "centre" in data:
-        where = parse_centre(data["centre"], source=src, key="centre")
+    elif frame.centre is not None:
+        where = parse_centre(frame.centre, source=src, key="centre")
     else:
         raise BayeswlInputError(
             "a sky catalogue needs a centre: give centre: {ra, dec} here or --centre RA,DEC",
             source=src,
             key="centre",
         )
-    size = field_size(data.get("field_size"), source=src, key="field_size")
-    z_lens = data.get("z_lens")
+    size = field_size(frame.field_size, source=src, key="field_size")
+    z_lens = frame.z_lens
     if z_lens is not None:
         z_lens = lens_redshift(z_lens, source=src, key="z_lens")
     return SkyFrame(columns, where, size, z_lens, src)
