@@ -97,13 +97,7 @@ def fit_catalogue(
     loglike = build_likelihood(space, table, source=source)
     settings = sampler_settings(model, seed=seed, nlive=nlive)
     volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
-    ckpt = None
-    if out is not None:
-        # nautilus keeps its checkpoint as HDF5 and wants the suffix
-        suffix = ".ckpt.h5" if settings.engine == "nautilus" else ".ckpt"
-        ckpt = Path(out).with_name(Path(out).name + suffix)
-        if settings.engine == "dynesty" and not _checkpoint_key_available():
-            ckpt = None  # the fit itself goes on; only its checkpoint is not kept
+    ckpt = _checkpoint_path(out, settings.engine)
     if ckpt is not None:
         fp = fingerprint(model, loglike, settings)
         resume = _check_resume(ckpt, fp, resume)
@@ -126,7 +120,78 @@ def fit_catalogue(
         loglike.batch, space.transform, run.samples_u, run.logl, run.weights()
     )
     est["ml_polished"] = polished.theta
-    prov = {
+    evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
+    logz_none = loglike.no_lens_logl()
+    attrs = {
+        **evidence,
+        "logz_no_lens": logz_none,
+        "ln_b_vs_no_lens": evidence["logz"] - logz_none,
+        **_run_attrs(run),
+        "model_name": model.name,
+        "n_galaxies": int(loglike.e.size),
+        "likelihood_form": loglike.form,
+        "shape_errors": shape_error_column(model.likelihood, table) or "model",
+        "catalogue_data_sha256": catalogue_data_sha256(table),
+        "logl_max_sampled": polished.logl_start,
+        "logl_max_polished": polished.logl,
+        "polish_nfev": polished.nfev,
+        "polish_converged": polished.converged,
+    }
+    draws = posterior_draws(run.samples, run.weights(), settings.seed)
+    diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
+    attrs["shear_profile_json"] = json.dumps(diag["profile"])
+    attrs["warnings_json"] = json.dumps(diag["warnings"])
+    result = FitResult(
+        sky=_sky_estimates(table, space.names, est),
+        attrs=attrs,
+        param_names=list(space.names),
+        samples={
+            "params": run.samples,
+            "u": run.samples_u,
+            "logl": run.logl,
+            "logwt": run.logwt,
+            "logvol": run.logvol,
+            "log_prior": log_prior,
+        },
+        estimates=est,
+        truth=truth_vector(space.names, truth),
+        provenance=_provenance(model, table, catalogue_path, run, settings, truth),
+    )
+    if out is not None:
+        write_result(out, result)
+    if ckpt is not None:
+        ckpt.unlink(missing_ok=True)
+        _fingerprint_path(ckpt).unlink(missing_ok=True)
+    return result
+
+
+def _checkpoint_path(out: str | Path | None, engine: str) -> Path | None:
+    """Where the sampler keeps its checkpoint beside the result file ``out``, or None (no
+    ``out``, or no key to sign a dynesty checkpoint with: the fit goes on without one)."""
+    if out is None:
+        return None
+    # nautilus keeps its checkpoint as HDF5 and wants the suffix
+    suffix = ".ckpt.h5" if engine == "nautilus" else ".ckpt"
+    if engine == "dynesty" and not _checkpoint_key_available():
+        return None
+    return Path(out).with_name(Path(out).name + suffix)
+
+
+def _run_attrs(run) -> dict:
+    """The sampler run's own numbers for the result's attributes."""
+    return {
+        "information": run.information,
+        "ncall": run.ncall,
+        "niter": run.niter,
+        "runtime_s": run.runtime_s,
+        "method": run.method,
+    }
+
+
+def _provenance(model: ModelConfig, table: Table, catalogue_path, run, settings, truth) -> dict:
+    """What made the result: versions, the model as text and as data, the catalogue (path,
+    sha256, seed, realisation, what the reader did), the sampler's settings and seed, truths."""
+    return {
         "bayeswl_version": __version__,
         "dynesty_version": run.dynesty_version,
         "sampler_engine": run.engine,
@@ -143,68 +208,24 @@ def fit_catalogue(
         "sampler_json": json.dumps(settings.model_dump()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
-    logz_none = loglike.no_lens_logl()
-    attrs = {
-        **evidence,
-        "logz_no_lens": logz_none,
-        "ln_b_vs_no_lens": evidence["logz"] - logz_none,
-        "information": run.information,
-        "ncall": run.ncall,
-        "niter": run.niter,
-        "runtime_s": run.runtime_s,
-        "method": run.method,
-        "model_name": model.name,
-        "n_galaxies": int(loglike.e.size),
-        "likelihood_form": loglike.form,
-        "shape_errors": shape_error_column(model.likelihood, table) or "model",
-        "catalogue_data_sha256": catalogue_data_sha256(table),
-        "logl_max_sampled": polished.logl_start,
-        "logl_max_polished": polished.logl,
-        "polish_nfev": polished.nfev,
-        "polish_converged": polished.converged,
+
+
+def _sky_estimates(table: Table, names, est: dict) -> dict | None:
+    """For a sky catalogue (its meta holds the tangent point): the centre, the survey
+    calibration and every halo's estimated RA/Dec; None for a tangent-plane catalogue."""
+    if "centre_ra" not in table.meta or "centre_dec" not in table.meta:
+        return None
+    from astropy.coordinates import SkyCoord
+
+    from .skyproj import estimated_sky_positions
+
+    centre = SkyCoord(float(table.meta["centre_ra"]), float(table.meta["centre_dec"]), unit="deg")
+    return {
+        "centre_ra": float(table.meta["centre_ra"]),
+        "centre_dec": float(table.meta["centre_dec"]),
+        "calibration_json": json.dumps(table.meta.get("calibration") or {}),
+        **estimated_sky_positions(list(names), est, centre),
     }
-    draws = posterior_draws(run.samples, run.weights(), settings.seed)
-    diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
-    attrs["shear_profile_json"] = json.dumps(diag["profile"])
-    attrs["warnings_json"] = json.dumps(diag["warnings"])
-    sky = None
-    if "centre_ra" in table.meta and "centre_dec" in table.meta:
-        from astropy.coordinates import SkyCoord
-
-        from .skyproj import estimated_sky_positions
-
-        centre = SkyCoord(
-            float(table.meta["centre_ra"]), float(table.meta["centre_dec"]), unit="deg"
-        )
-        sky = {
-            "centre_ra": float(table.meta["centre_ra"]),
-            "centre_dec": float(table.meta["centre_dec"]),
-            "calibration_json": json.dumps(table.meta.get("calibration") or {}),
-            **estimated_sky_positions(list(space.names), est, centre),
-        }
-    result = FitResult(
-        sky=sky,
-        attrs=attrs,
-        param_names=list(space.names),
-        samples={
-            "params": run.samples,
-            "u": run.samples_u,
-            "logl": run.logl,
-            "logwt": run.logwt,
-            "logvol": run.logvol,
-            "log_prior": log_prior,
-        },
-        estimates=est,
-        truth=truth_vector(space.names, truth),
-        provenance=prov,
-    )
-    if out is not None:
-        write_result(out, result)
-    if ckpt is not None:
-        ckpt.unlink(missing_ok=True)
-        _fingerprint_path(ckpt).unlink(missing_ok=True)
-    return result
 
 
 def data_provenance(table: Table) -> dict:

@@ -42,7 +42,15 @@ TASKS = (
 
 
 def machine_key() -> str:
-    """The CPU, the Python and the versions of the libraries the posterior's arithmetic uses."""
+    """The CPU, the code numba generates for it, numpy's SIMD dispatch, the Python and the
+    versions of the libraries the posterior's arithmetic uses.
+
+    The CPU's name alone is not enough: on 2026-12-24 a Zen 3 machine (numba target znver3,
+    numpy X86_V3, no AVX-512) whose key read "AMD EPYC" as the recording machine's did gave
+    another digest of the SIS/SIE task, the same in two checkouts, with the same library
+    versions; machines here have had AVX-512 (docs/profiles.md), where numba compiles for
+    another target and numpy dispatches its transcendental loops to other SIMD code. Both are
+    in the key now, so such a machine has no record and the test is skipped there."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -51,10 +59,20 @@ def machine_key() -> str:
                 break
     except OSError:
         pass
+    try:
+        import llvmlite.binding
+
+        target = llvmlite.binding.get_host_cpu_name()
+    except Exception:  # numba (and llvmlite) missing: the numpy path only
+        target = "none"
+    simd = np.show_config(mode="dicts").get("SIMD Extensions", {}).get("found", [])
     libs = ", ".join(
         f"{p} {metadata.version(p)}" for p in ("numpy", "scipy", "numba", "dynesty", "astropy")
     )
-    return f"{platform.machine()} {cpu}; Python {platform.python_version()}; {libs}"
+    return (
+        f"{platform.machine()} {cpu}; numba target {target}; numpy SIMD {'+'.join(simd)}; "
+        f"Python {platform.python_version()}; {libs}"
+    )
 
 
 def _digest(*arrays) -> str:
