@@ -322,14 +322,14 @@ def _int_in(lo: int, hi: int):
     return parse
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+def _add_scale_out_options(s: argparse.ArgumentParser) -> None:
+    """Where a many-fit command runs: local processes, or a Dask cluster (docs/batch.md)."""
+    s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
+    s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
 
-    p = _OneLineParser(prog="bayeswl", description=USER_DESCRIPTION,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("--version", action="version", version=f"bayeswl {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
 
+def _parser_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="simulate a shear catalogue of a field")
     s.add_argument("field", help="field YAML")
     s.add_argument("--out", required=True, help="catalogue (.h5 or .fits)")
@@ -343,6 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(func=_cmd_simulate)
 
+
+def _parser_plot_field(sub) -> None:
     s = sub.add_parser(
         "plot-field",
         help="whisker map: the true reduced shear of a simulated catalogue, or the binned "
@@ -356,6 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sky_options(s)
     s.set_defaults(func=_cmd_plot_field)
 
+
+def _parser_fit(sub) -> None:
     s = sub.add_parser("fit", help="fit a halo model to a catalogue by nested sampling")
     s.add_argument(
         "catalogue", help="catalogue (.h5, .fits, .csv, .ecsv; a survey catalogue with --columns)"
@@ -374,11 +378,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sky_options(s)
     s.set_defaults(func=_cmd_fit)
 
+
+def _parser_summary(sub) -> None:
     s = sub.add_parser("summary", help="evidence, estimates and offsets of a result file")
     s.add_argument("result", help="result file (.h5) of bayeswl fit")
     s.add_argument("--json", action="store_true", help="print JSON instead of a table")
     s.set_defaults(func=_cmd_summary)
 
+
+def _parser_compare(sub) -> None:
     s = sub.add_parser("compare", help="Bayes factors between result files or models of a run")
     s.add_argument("results", nargs="+", help="two result files, or one batch run directory")
     s.add_argument(
@@ -391,18 +399,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s.set_defaults(func=_cmd_compare)
 
+
+def _parser_demo(sub) -> None:
     s = sub.add_parser("demo", help="the README's main job: simulate → fit → report")
     s.add_argument("--out", default="out/demo", help="folder for everything the demo writes")
     s.add_argument("--fast", action="store_true", help="smaller nlive and study (for tests)")
     s.add_argument("--workers", type=int, default=None, help="processes for the study")
     s.set_defaults(func=_cmd_demo)
 
+
+def _parser_batch(sub) -> None:
     s = sub.add_parser("batch", help="run a declared study (grid of fits), resumable")
     s.add_argument("run", help="run YAML")
     s.add_argument("--out", required=True, help="run directory")
-    s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
-    s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
-    s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    _add_scale_out_options(s)
     s.add_argument(
         "--realisations",
         type=int,
@@ -434,10 +444,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_batch)
 
+
+def _parser_status(sub) -> None:
     s = sub.add_parser("status", help="progress of a batch run directory")
     s.add_argument("dir", help="run directory of bayeswl batch")
     s.set_defaults(func=_cmd_status)
 
+
+def _parser_report(sub) -> None:
     s = sub.add_parser(
         "report", help="figures and numbers of a batch run directory, or of one result file"
     )
@@ -450,17 +464,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(func=_cmd_report)
 
+
+def _parser_bulleticity(sub) -> None:
     s = sub.add_parser("bulleticity", help="fit real clusters and stack gas - DM offsets")
     s.add_argument("clusters", help="cluster file (YAML)")
     s.add_argument("--out", required=True, help="run directory (fits) with report/ inside")
-    s.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
-    s.add_argument("--dask", choices=["local"], default=None, help="start a Dask LocalCluster")
-    s.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    _add_scale_out_options(s)
     s.add_argument("--nlive", type=_int_in(10, 100_000), default=None,
                    help="live points of every fit")  # fmt: skip
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_bulleticity)
 
+
+def _parser_make_bullet_sample(sub) -> None:
     s = sub.add_parser("make-bullet-sample", help="simulated clusters on the sky (FITS, RA/Dec)")
     s.add_argument("--out", required=True, help="folder for the FITS catalogues and clusters.yaml")
     s.add_argument("--n", type=_int_in(1, 100_000), default=30, help="number of clusters")
@@ -469,6 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the whole sample")  # fmt: skip
     s.set_defaults(func=_cmd_make_sample)
 
+
+def _parser_make_survey_example(sub) -> None:
     s = sub.add_parser(
         "make-survey-example",
         help="a survey-format FITS catalogue (RA/Dec, calibration columns) of a known cluster",
@@ -478,6 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the simulated field")  # fmt: skip
     s.set_defaults(func=_cmd_make_survey_example)
 
+
+def _parser_bench(sub) -> None:
     s = sub.add_parser("bench", help="benchmarks: physics, likelihood, models, fit, batch, startup")
     s.add_argument(
         "which",
@@ -489,6 +509,31 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s.add_argument("--quick", action="store_true", help="fewer repeats")
     s.set_defaults(func=_cmd_bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = _OneLineParser(prog="bayeswl", description=USER_DESCRIPTION,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--version", action="version", version=f"bayeswl {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
+    for add in (
+        _parser_simulate,
+        _parser_plot_field,
+        _parser_fit,
+        _parser_summary,
+        _parser_compare,
+        _parser_demo,
+        _parser_batch,
+        _parser_status,
+        _parser_report,
+        _parser_bulleticity,
+        _parser_make_bullet_sample,
+        _parser_make_survey_example,
+        _parser_bench,
+    ):
+        add(sub)
     return p
 
 
