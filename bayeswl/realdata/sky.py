@@ -133,42 +133,7 @@ def read_sky_catalogue(
     ``field_size`` [arcsec]: keep only galaxies inside the square of that side about the centre.
     """
     src = str(path)
-    try:
-        raw = Table.read(path, format=columns.format) if columns.format else Table.read(path)
-    except (OSError, ValueError) as exc:
-        raise BayeswlInputError(f"cannot read catalogue: {exc}", source=src) from None
-    needed = {"ra": columns.ra, "dec": columns.dec, "e1": columns.e1, "e2": columns.e2}
-    for opt in ("sigma_e", "weight", "z", "member", *CALIBRATION_KEYS):
-        if isinstance(getattr(columns, opt), str):
-            needed[opt] = getattr(columns, opt)
-    for key, col in needed.items():
-        if col not in raw.colnames:
-            raise BayeswlInputError(
-                f"column map names a missing column (has {', '.join(raw.colnames)})",
-                source=src,
-                key=f"columns.{key}",
-                value=col,
-            )
-
-    def read(name):
-        c = raw[needed[name]]
-        v = np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
-        if columns.missing:
-            v = np.where(np.isin(v, columns.missing), np.nan, v)
-        return v
-
-    cols = {key: read(key) for key in needed if key != "member"}  # each column read once
-    for key, v in cols.items():
-        hits = np.isin(v, _SENTINELS)
-        if hits.any():
-            value = float(v[hits][0])
-            raise BayeswlInputError(
-                f"{int(hits.sum())} rows hold {value:g}, a missing-value sentinel? Declare it "
-                f"(columns.missing: [{value:g}]) so those rows count as missing, or remove them",
-                source=src,
-                key=f"columns.{key}",
-                value=needed[key],
-            )
+    raw, needed, cols = _mapped_columns(path, columns)
 
     def value(name):  # a calibration column, or one number, or absent
         v = getattr(columns, name)
@@ -214,23 +179,8 @@ def read_sky_catalogue(
         inside = np.ones(len(out), bool)
         if field_size is not None:
             inside = (np.abs(out["x"]) <= field_size / 2) & (np.abs(out["y"]) <= field_size / 2)
-    causes = {}
-    left = np.ones(len(out), bool)
-    for cause, ok in (("non_finite", finite), ("weight_le_0", weight_ok), ("e_ge_1", e_ok),
-                      ("outside", inside)):  # fmt: skip
-        causes[cause] = int((left & ~ok).sum())
-        left &= ok
-    keep = left
-    words = {
-        "non_finite": "a non-finite position, shape or error",
-        "weight_le_0": "weight <= 0",
-        "e_ge_1": f"|e| >= 1 (as {columns.ellipticity})",
-        "outside": "outside the field",
-    }
-    for cause, n in causes.items():
-        if n:
-            warnings.warn(f"{src}: dropped {n} of {len(out)} rows: {words[cause]}",
-                          DroppedRowsWarning, stacklevel=2)  # fmt: skip
+    usable = {"non_finite": finite, "weight_le_0": weight_ok, "e_ge_1": e_ok, "outside": inside}
+    keep, causes = _usable_rows(usable, src, columns.ellipticity)
     n_bad_z = int((keep & bad_z).sum())
     if n_bad_z:
         warnings.warn(
@@ -255,6 +205,71 @@ def read_sky_catalogue(
     if len(out) == 0:
         raise BayeswlInputError("no usable galaxies left after cleaning", source=src)
     return out
+
+
+def _mapped_columns(path, columns: ColumnMap) -> tuple[Table, dict, dict]:
+    """The raw table, the column each mapped key names, and every mapped column but the
+    member flag as floats (masked and declared-missing entries NaN); a missing column or an
+    undeclared sentinel (-99, ...) is one error line."""
+    src = str(path)
+    try:
+        raw = Table.read(path, format=columns.format) if columns.format else Table.read(path)
+    except (OSError, ValueError) as exc:
+        raise BayeswlInputError(f"cannot read catalogue: {exc}", source=src) from None
+    needed = {"ra": columns.ra, "dec": columns.dec, "e1": columns.e1, "e2": columns.e2}
+    for opt in ("sigma_e", "weight", "z", "member", *CALIBRATION_KEYS):
+        if isinstance(getattr(columns, opt), str):
+            needed[opt] = getattr(columns, opt)
+    for key, col in needed.items():
+        if col not in raw.colnames:
+            raise BayeswlInputError(
+                f"column map names a missing column (has {', '.join(raw.colnames)})",
+                source=src,
+                key=f"columns.{key}",
+                value=col,
+            )
+
+    def read(name):
+        c = raw[needed[name]]
+        v = np.asarray(c.filled(np.nan) if hasattr(c, "filled") else c, dtype=float)
+        if columns.missing:
+            v = np.where(np.isin(v, columns.missing), np.nan, v)
+        return v
+
+    cols = {key: read(key) for key in needed if key != "member"}  # each column read once
+    for key, v in cols.items():
+        hits = np.isin(v, _SENTINELS)
+        if hits.any():
+            value = float(v[hits][0])
+            raise BayeswlInputError(
+                f"{int(hits.sum())} rows hold {value:g}, a missing-value sentinel? Declare it "
+                f"(columns.missing: [{value:g}]) so those rows count as missing, or remove them",
+                source=src,
+                key=f"columns.{key}",
+                value=needed[key],
+            )
+    return raw, needed, cols
+
+
+def _usable_rows(usable: dict[str, np.ndarray], src: str, ellipticity: str):
+    """The rows every test of ``usable`` (cause → row passes) passes, and how many rows each
+    cause dropped first (in that order); a warning per cause that dropped any."""
+    causes = {}
+    left = np.ones(len(next(iter(usable.values()))), bool)
+    for cause, ok in usable.items():
+        causes[cause] = int((left & ~ok).sum())
+        left &= ok
+    words = {
+        "non_finite": "a non-finite position, shape or error",
+        "weight_le_0": "weight <= 0",
+        "e_ge_1": f"|e| >= 1 (as {ellipticity})",
+        "outside": "outside the field",
+    }
+    for cause, n in causes.items():
+        if n:
+            warnings.warn(f"{src}: dropped {n} of {len(left)} rows: {words[cause]}",
+                          DroppedRowsWarning, stacklevel=3)  # fmt: skip
+    return left, causes
 
 
 #: values surveys use for "no value" (refused unless declared in ``columns.missing``)
