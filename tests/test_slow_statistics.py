@@ -175,3 +175,21 @@ def test_shipped_posteriors_agree_with_their_importance_sampled_reference(tmp_pa
     ratios = np.array([r["sigma_ratio"] for r in good])
     assert np.all((ratios > 0.8) & (ratios < 1.25)), ratios
     assert 0.95 < np.median(ratios) < 1.05, np.median(ratios)
+
+
+def test_shipped_sampler_recovers_a_closed_form_posterior():
+    """The sampler alone (benchmarks/sampler_sbc.py): 24 fits of the 8-parameter Gaussian
+    problem shaped like the paper-range NFW + NFW fits, whose posterior is known in closed
+    form. With the shipped settings the sampled σ is the exact σ within 1.5% on average in
+    every parameter (300 fits, seed 1: 0.995–0.998, rms 2.3% a fit; docs/calibration.md) and
+    the posterior means are the exact ones within 0.1 σ."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from sampler_sbc import one_fit
+
+    rows = [one_fit((11, k, {})) for k in range(24)]
+    ratio = np.array([r["sd_ratio"] for r in rows])
+    shift = np.array([r["shift"] for r in rows])
+    assert np.all(np.abs(ratio.mean(axis=0) - 1) < 0.015)
+    assert np.all(np.abs(shift.mean(axis=0)) < 0.1)
