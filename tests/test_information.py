@@ -81,7 +81,7 @@ def test_noisy_epsilon_density_with_its_selection(kappa, gabs):
     _assert_equality(r, 0.25)
 
 
-def test_epsilon_likelihood_divides_by_the_mixed_selection(monkeypatch):
+def test_epsilon_likelihood_divides_by_the_mixed_selection():
     """A noisy ε catalogue whose redshifts are two β nodes: each galaxy's ln p is
     ln Σ_k w_k p(ε | β_k) − ln Σ_k w_k S(|g(β_k)|) (the selection acts after the redshift is
     drawn), summed by hand from epsilon_density.log_density and the quadrature of S; compiled
@@ -109,4 +109,4 @@ def test_epsilon_likelihood_divides_by_the_mixed_selection(monkeypatch):
            for b in nodes.T]  # fmt: skip
     want = float(np.sum(np.logaddexp(np.log(0.4) + dens[0], np.log(0.6) + dens[1])
                         - np.log(0.4 * sel[0] + 0.6 * sel[1])))  # fmt: skip
-    assert_mixture_on_both_paths(monkeypatch, space, point, nodes, w, "epsilon", theta, want)
+    assert_mixture_on_both_paths(space, point, nodes, w, "epsilon", theta, want)
