@@ -34,9 +34,8 @@ import yaml
 from scipy.special import ndtri
 
 from bayeswl.analysis.calibration import pit, sbc_verdict, variance_ratio
-from bayeswl.config import read_yaml
+from bayeswl.realdata.clusters import calibrated_sampler
 from bayeswl.sampling import run_nested
-from bayeswl.shipped import shipped
 
 NAMES = ["main.x", "main.y", "main.m200", "main.c200", "sub1.x", "sub1.y", "sub1.m200",
          "sub1.c200"]  # fmt: skip
@@ -59,8 +58,7 @@ class GaussianPrior:
     def __call__(self, u: np.ndarray) -> np.ndarray:
         return ndtri(np.asarray(u))
 
-    def batch(self, u: np.ndarray) -> np.ndarray:
-        return ndtri(np.asarray(u))
+    batch = __call__  # ndtri maps one point and a batch alike
 
 
 class GaussianDatum:
@@ -86,10 +84,7 @@ def one_fit(job: tuple[int, int, dict]) -> dict:
     y = rng.multivariate_normal(truth, cov)
     post_cov = np.linalg.inv(prec_l + np.eye(len(NAMES)))
     post_mean = post_cov @ prec_l @ y
-    settings = dict(read_yaml(shipped("models/nfw_main_sub.yaml"))["sampler"])
-    settings.pop("checkpoint_every", None)
-    settings.update(sampler)
-    settings["seed"] = int(rng.integers(2**31))
+    settings = {**calibrated_sampler(2), **sampler, "seed": int(rng.integers(2**31))}
     run = run_nested(GaussianDatum(y, prec_l), GaussianPrior(), len(NAMES), settings,
                      progress=False)  # fmt: skip
     w = run.weights()
@@ -123,14 +118,15 @@ def main(argv: list[str] | None = None) -> None:
     means, sds = np.array([r["mean"] for r in rows]), np.array([r["sd"] for r in rows])
     truths = np.array([r["truth"] for r in rows])
     n = len(rows)
+    inside68 = np.abs(pits - 0.5) <= 0.34
+    inside95 = np.abs(pits - 0.5) <= 0.475
     print(f"== {n} fits, seed {a.seed}, sampler {sampler or 'shipped'}; median calls "
           f"{np.median([r['ncall'] for r in rows]):.0f}")  # fmt: skip
     print("| parameter | 68% | 95% | E[err²/var] | σ/σ_exact: mean | rms | mean shift (σ) |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     out = {"fits": n, "seed": a.seed, "sampler": sampler, "parameters": {}}
     for j, name in enumerate(NAMES):
-        c68 = float(np.mean(np.abs(pits[:, j] - 0.5) <= 0.34))
-        c95 = float(np.mean(np.abs(pits[:, j] - 0.5) <= 0.475))
+        c68, c95 = float(inside68[:, j].mean()), float(inside95[:, j].mean())
         z2 = ((means[:, j] - truths[:, j]) / sds[:, j]) ** 2
         r = ratio[:, j]
         row = {
@@ -147,8 +143,6 @@ def main(argv: list[str] | None = None) -> None:
         print(f"| {name} | {c68:.3f} | {c95:.3f} | {row['z2']:.3f} ± {row['z2_err']:.3f} | "
               f"{row['sd_ratio']:.4f} ± {row['sd_ratio_err']:.4f} | {row['sd_ratio_rms']:.3f} | "
               f"{row['shift']:+.3f} |")  # fmt: skip
-    inside68 = np.abs(pits - 0.5) <= 0.34
-    inside95 = np.abs(pits - 0.5) <= 0.475
     m68, m95 = inside68.mean(axis=1), inside95.mean(axis=1)
     out["mean_68"], out["mean_95"] = float(m68.mean()), float(m95.mean())
     out["mean_68_err"] = float(m68.std(ddof=1) / math.sqrt(n))
