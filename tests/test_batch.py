@@ -8,12 +8,15 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from bayeswl.batch.driver import run_batch
 from bayeswl.batch.runspec import load_run, mass_label
 from bayeswl.batch.store import RunStore, catalogue_key_of, split_task_key
 from bayeswl.batch.tasks import make_tasks
+from bayeswl.config import model_from_dict
 from bayeswl.errors import BayeswlInputError
+from bayeswl.model import ModelSpace
 from bayeswl.results import load_result
 
 from .conftest import REPO
@@ -81,12 +84,41 @@ def test_task_grid_and_seeds(tiny_run):
 def test_run_nlive_takes_a_queue_that_fits(tiny_run, tmp_path):
     """`sampler: {nlive: 25}` over a model with queue_size 40 gives it a queue of a third of
     its live set, 8 (as --nlive does); a queue the run sets beyond nlive is an error naming it."""
-    (md,) = load_run(tiny_run).models.values()
-    assert md["sampler"]["nlive"] == 25 and md["sampler"]["queue_size"] == 8
+    (model,) = load_run(tiny_run).models.values()
+    assert model.sampler.nlive == 25 and model.sampler.queue_size == 8
     bad = tmp_path / "bad.yaml"
     bad.write_text(TINY.replace("sampler: {nlive: 25}", "sampler: {nlive: 25, queue_size: 30}"))
     with pytest.raises(BayeswlInputError, match="queue_size 30 exceeds nlive 25"):
         load_run(bad)
+
+
+def test_recentred_priors_are_the_model_file_written_at_the_truth():
+    """A run that re-centres priors (Fig. 8: the sub-halo 10" from the main halo) fits the model
+    whose YAML has its position priors written at the true positions: the typed copy
+    (``ModelConfig.recentred``) transforms the unit cube exactly as that file, parsed, does;
+    ``--form`` is a typed copy too, and an unknown form is a one-line error naming the key."""
+    run = load_run(REPO / "runs" / "fig8_distance.yaml")
+    truth = run.field_config("d010", run.masses[0]).truth()
+    (name,) = run.models
+    model = run.model_config(name, truth)
+    text = (REPO / "models" / "enfw_main_sub.yaml").read_text()
+    assert "circle(0, 49, 25)" in text and "gaussian(0, 30)" in text
+    written = model_from_dict(
+        yaml.safe_load(
+            text.replace("circle(0, 49, 25)", "circle(0.0, 10.0, 25)")
+            .replace("x: gaussian(0, 30)", "x: gaussian(0.0, 30)")
+            .replace("y: gaussian(0, 30)", "y: gaussian(0.0, 30)")
+        )
+    )
+    u = np.random.default_rng(3).uniform(size=(500, ModelSpace(model).ndim))
+    assert np.array_equal(ModelSpace(model).transform(u), ModelSpace(written).transform(u))
+    assert model_from_dict(yaml.safe_load(model.text)).halos == model.halos  # its own text
+    assert run.model_config(name, {}) is run.models[name]  # nothing to centre on: the run's
+    option7 = run.with_likelihood_form("option7")
+    assert option7.models[name].likelihood.form == "option7"
+    assert option7.models[name].halos == run.models[name].halos
+    with pytest.raises(BayeswlInputError, match=r"\(--form\): likelihood.form: .*'chi2'"):
+        run.with_likelihood_form("chi2")
 
 
 def test_two_workers_equal_serial(tiny_run, serial_dir, tmp_path):

@@ -28,6 +28,7 @@ from pydantic import AfterValidator, BeforeValidator, Field, StrictBool
 
 from ..config import (
     Float,
+    ModelConfig,
     Seed,
     deep_merge,
     field_from_dict,
@@ -41,7 +42,7 @@ from ..config.common import Strict
 from ..errors import BayeswlInputError
 from ..fileio import safe_name
 from ..model import ModelSpace
-from ..priors import Circle, Fixed, Gaussian, parse_prior
+from ..priors import Circle, Fixed, parse_prior
 from ..profiles import get_profile
 
 
@@ -56,15 +57,13 @@ class RunSpec:
     masses: list[float]
     mass_ratio: float
     realisations: int
-    models: dict[str, dict]  # model name → model mapping (overrides applied)
+    models: dict[str, ModelConfig]  # model name → validated model (run overrides applied)
     recentre_priors: bool
     source: str
     text: str
     base_dir: Path = field(default_factory=Path)
     #: calibration runs: {param: Prior} of a declared population ({} = the model's prior), or None
     calibration: dict | None = None
-    #: validated models by the JSON of their mapping: each distinct mapping is parsed once
-    _parsed: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def calibration_model(self) -> str:
@@ -151,8 +150,8 @@ class RunSpec:
         }
         for c, over in self.configs.items():
             out[f"configs.{c} (with the field)"] = h([self.field, over])
-        for m, d in self.models.items():
-            out[f"models.{m}"] = h(d)
+        for m, model in self.models.items():  # the validated model, every default included
+            out[f"models.{m} (validated)"] = h(model.to_dict())
         return out
 
     def with_likelihood_form(self, form: str | None) -> RunSpec:
@@ -161,10 +160,7 @@ class RunSpec:
         if form is None:
             return self
         out = copy.copy(self)
-        over = {"likelihood": {"form": form}}
-        out.models = {k: deep_merge(v, over) for k, v in self.models.items()}
-        for i, (k, v) in enumerate(out.models.items()):
-            model_from_dict(v, source=f"{self.source} [models[{i}] = {k}] (--form)")
+        out.models = {k: m.with_likelihood(form=form, why="--form") for k, m in self.models.items()}
         out.text = f"{self.text.rstrip()}\n# command line: --form {form}\n"
         return out
 
@@ -188,42 +184,19 @@ class RunSpec:
             self.field_dict(config, mass), source=f"{self.source} [{config}, m200={mass:.3g}]"
         )
 
+    def model_config(self, model: str, truth: dict) -> ModelConfig:
+        """The model a catalogue of known ``truth`` ({halo: {"x": .., "y": .., ...}}) is fitted
+        with: with ``recentre_priors`` its position priors centred on the true positions
+        (:meth:`ModelConfig.recentred`), otherwise the run's model as it is."""
+        m = self.models[model]
+        if not (self.recentre_priors and truth):
+            return m
+        names = {h.name for h in m.halos}
+        return m.recentred({n: (t["x"], t["y"]) for n, t in truth.items() if n in names})
+
     def model_dict(self, model: str, truth: dict) -> dict:
-        """The model mapping for a catalogue of known truth (position priors re-centred)."""
-        d = copy.deepcopy(self.models[model])
-        if self.recentre_priors:
-            for hname, h in d["halos"].items():
-                if hname not in truth:
-                    continue
-                tx, ty = truth[hname]["x"], truth[hname]["y"]
-                if "position" in h:
-                    p = parse_prior(h["position"])
-                    if isinstance(p, Circle):
-                        h["position"] = f"circle({tx!r}, {ty!r}, {p.radius!r})"
-                for ax, tv in (("x", tx), ("y", ty)):
-                    if isinstance(h.get(ax), str):
-                        p = parse_prior(h[ax])
-                        if isinstance(p, Gaussian):
-                            h[ax] = f"gaussian({tv!r}, {p.sigma!r})"
-        return d
-
-    def model_config(self, model: str, truth: dict):
-        """The validated model for a catalogue of known ``truth`` (:meth:`model_dict`). Where
-        no prior is re-centred (calibration runs, ``recentre_priors: false``) every task fits
-        the same model, parsed once; re-centred priors are a model per truth."""
-        d = self.model_dict(model, truth)
-
-        def parse():
-            return model_from_dict(
-                d, source=f"{self.source} [model {model}]", text=yaml.safe_dump(d, sort_keys=False)
-            )
-
-        if self.recentre_priors and truth:
-            return parse()
-        key = json.dumps(d, sort_keys=True, default=str)
-        if key not in self._parsed:
-            self._parsed[key] = parse()
-        return self._parsed[key]
+        """:meth:`model_config` as the mapping its YAML file would hold (to derive a variant)."""
+        return self.model_config(model, truth).to_dict()
 
 
 #: main-halo masses a study may ask for [M_sun]
@@ -388,8 +361,9 @@ def load_run(path: str | Path) -> RunSpec:
             raise BayeswlInputError(
                 "two models of the run share this name", source=src, key=f"models[{i}]", value=name
             )
-        model_from_dict(md, source=f"{src} [models[{i}] = {m}]")  # validate now
-        models[name] = md
+        models[name] = model_from_dict(
+            md, source=f"{src} [models[{i}] = {m}]", text=yaml.safe_dump(md, sort_keys=False)
+        )
     calibration = (
         None if data.calibration is None else _parse_calibration(data.calibration, models, src)
     )
@@ -429,7 +403,7 @@ def load_run(path: str | Path) -> RunSpec:
     return run
 
 
-def _parse_calibration(spec: CalibrationSpec, models: dict[str, dict], src: str) -> dict:
+def _parse_calibration(spec: CalibrationSpec, models: dict[str, ModelConfig], src: str) -> dict:
     """``{truths: prior}`` → {}; ``{truths: {halo.param: prior}}`` → {name: Prior}."""
     if spec.truths == "prior":
         return {}
@@ -439,7 +413,7 @@ def _parse_calibration(spec: CalibrationSpec, models: dict[str, dict], src: str)
             source=src, key="calibration.truths", value=spec.truths,
         )  # fmt: skip
     first = next(iter(models))
-    names = ModelSpace(model_from_dict(models[first], source=src)).names
+    names = ModelSpace(models[first]).names
     out = {}
     for name, text in spec.truths.items():
         key = f"calibration.truths.{name}"

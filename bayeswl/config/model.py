@@ -19,7 +19,7 @@ from pydantic import (
 
 from ..cosmology import make_cosmology
 from ..errors import BayeswlInputError
-from ..priors import Circle, Fixed, Prior, Statement, parse_prior, prior_text
+from ..priors import Circle, Fixed, Gaussian, Prior, Statement, parse_prior, prior_text
 from ..profiles import get_profile
 from ..regions import Region, parse_region
 from ..units import to_value
@@ -183,6 +183,46 @@ class ModelConfig(Strict):
         it); ``why`` says where the redshift came from (in the source of any error)."""
         data = {**self.to_dict(), "z_lens": float(z_lens)}
         return model_from_dict(data, source=f"{self.source} [z_lens from {why}]")
+
+    def _copy(self, **update: Any) -> ModelConfig:
+        """A copy with fields replaced (already validated by the caller) and the YAML text of
+        what it now is, for provenance."""
+        new = self.model_copy(update=update)
+        object.__setattr__(new, "text", yaml.safe_dump(new.to_dict(), sort_keys=False))
+        return new
+
+    def with_likelihood(self, *, why: str, **changes: Any) -> ModelConfig:
+        """The same model with likelihood settings changed (``form="option7"``), checked as a
+        model file's ``likelihood`` block is; ``why`` (e.g. ``"--form"``) names where the change
+        came from, in the source of any error and of the copy."""
+        source = f"{self.source} ({why})"
+        likelihood = pydantic_validate(
+            LikelihoodSpec,
+            {**self.likelihood.model_dump(exclude_unset=True), **changes},
+            source=source,
+            prefix="likelihood",
+        )
+        return self._copy(likelihood=likelihood, source=source)
+
+    def recentred(self, positions: dict[str, tuple[float, float]]) -> ModelConfig:
+        """The same model with each named halo's position prior centred on its (x, y) [arcsec,
+        the catalogue frame], as an X-ray position would centre it: a ``circle`` prior moves
+        its centre (same radius), a ``gaussian`` on x or y its mean (same σ); fixed and other
+        priors, and halos not named, stay as they are."""
+        halos = []
+        for h in self.halos:
+            if h.name not in positions:
+                halos.append(h)
+                continue
+            tx, ty = (float(v) for v in positions[h.name])
+            priors = dict(h.priors)
+            if isinstance(priors.get("position"), Circle):
+                priors["position"] = Circle(tx, ty, priors["position"].radius)
+            for ax, tv in (("x", tx), ("y", ty)):
+                if isinstance(priors.get(ax), Gaussian):
+                    priors[ax] = Gaussian(tv, priors[ax].sigma)
+            halos.append(h.model_copy(update={"priors": priors}))
+        return self._copy(halos=tuple(halos))
 
     def to_dict(self) -> dict:
         """The model as the mapping its YAML file would hold."""
