@@ -11,6 +11,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py prior RUN DIR [--realisations N]
     .venv/bin/python benchmarks/sbc_diagnostics.py refit RUN DIR --sampler '{walks: 100}'
         [--every 10] [--realisations N]
+    .venv/bin/python benchmarks/sbc_diagnostics.py split DIR --by std:main.x [--bins 5]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -21,6 +22,12 @@ parameters are, so a failure here means the likelihood is not the density the si
 from (or the prior not the truths' distribution); a pass with a failing SBC points at the
 posterior computation. Only parameters with a one-dimensional prior can be conditioned on this
 way (not a circle's x or y).
+
+``split`` reads a calibration run's results only: the coverage and E[(mean − truth)²/var] of
+every parameter in quantile bins of a statistic of the data, ``std:P`` (P's posterior σ) or
+``mean:P`` (its posterior mean), by :func:`bayeswl.analysis.calibration.split_by_statistic`.
+Calibrated posteriors cover their truths in every bin of any such statistic; a shortfall
+confined to one bin locates it, one spread evenly over the bins is global.
 
 ``wilks`` is sampler-free too: for each realisation it maximises ln L locally from the truth,
 within the prior's support (Nelder–Mead in parameters scaled by 1″, 10% of the mass, 0.5 in
@@ -111,6 +118,7 @@ from bayeswl.analysis.calibration import (  # noqa: E402
     prior_control,
     sbc_summary,
     sbc_verdict,
+    split_by_statistic,
 )
 from bayeswl.batch.runspec import RunSpec, load_run  # noqa: E402
 from bayeswl.batch.store import RunStore  # noqa: E402
@@ -715,6 +723,31 @@ def refit(run_path: str, out_dir: str, sampler: dict, every: int, realisations: 
     )
 
 
+def split(out_dir: str, by: str, bins: int) -> None:
+    store = RunStore(Path(out_dir))
+    results = [load_result(store.result_path(k)) for k in sorted(store.done_keys())]
+    names = results[0].param_names
+    kind, _, param = by.partition(":")
+    if kind not in ("std", "mean") or param not in names:
+        raise SystemExit(f"--by takes std:P or mean:P with P one of {', '.join(names)}; got {by}")
+    means = np.array([r.estimates["mean"] for r in results])
+    sds = np.array([r.estimates["std"] for r in results])
+    truths = np.array([r.truth for r in results])
+    pits = np.array([pit(r.samples["params"], r.weights(), r.truth) for r in results])
+    stat = (sds if kind == "std" else means)[:, names.index(param)]
+    rows = split_by_statistic(pits, means, sds, truths, stat, bins=bins)
+    print(f"== {out_dir}: {len(results)} fits in {bins} bins of the posterior {kind} of {param}")
+    print("per parameter: 95% coverage / E[(mean - truth)^2/var] ± its error")
+    print(f"{'bin':>22s} {'n':>5s} {'mean 68%':>8s} {'mean 95%':>8s}  " + "  ".join(
+        f"{n:>17s}" for n in names))  # fmt: skip
+    for r in rows:
+        cells = [f"{c['fraction']:.3f}/{z['value']:.2f}±{z['error']:.2f}"
+                 for c, z in zip(r["coverage_95"], r["z2"], strict=True)]  # fmt: skip
+        head = (f"{r['lo']:10.4g}–{r['hi']:<10.4g} {r['n']:5d} {r['mean_coverage_68']:8.3f} "
+                f"{r['mean_coverage_95']:8.3f}  ")  # fmt: skip
+        print(head + "  ".join(f"{c:>17s}" for c in cells))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -758,6 +791,10 @@ def main() -> None:
                     help="sampler settings over the model's (YAML)")  # fmt: skip
     rf.add_argument("--every", type=int, default=10)
     rf.add_argument("--realisations", type=int)
+    sp = sub.add_parser("split")
+    sp.add_argument("dir")
+    sp.add_argument("--by", required=True, help="std:P or mean:P, P a parameter")
+    sp.add_argument("--bins", type=int, default=5)
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -779,6 +816,8 @@ def main() -> None:
         prior(a.run, a.dir, a.realisations)
     elif a.cmd == "refit":
         refit(a.run, a.dir, a.sampler, a.every, a.realisations)
+    elif a.cmd == "split":
+        split(a.dir, a.by, a.bins)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -9,6 +9,7 @@ from bayeswl.analysis.calibration import (
     mean_squared_z,
     prior_control,
     sbc_verdict,
+    split_by_statistic,
     variance_ratio,
 )
 
@@ -101,3 +102,25 @@ def test_mean_squared_z_is_one_for_calibrated_posteriors_of_any_width():
     assert abs(z["value"] - 1.0) < 3 * z["error"] and z["error"] < 0.5 * r["error"]
     z = mean_squared_z(mu, 0.8 * s, theta)
     assert abs(z["value"] - 1 / 0.64) < 3 * z["error"]
+
+
+def test_split_by_a_data_statistic_locates_a_local_narrowness():
+    """Posteriors 0.8× too narrow in one parameter, only in the fifth of fits with the smallest
+    reported σ: split into quintiles of that σ (a statistic of the data), that bin shows the
+    analytic E[z²] = 1/0.8² and 95% coverage 2Φ(1.96 × 0.8) − 1 = 0.883, every other bin and
+    parameter E[z²] = 1 and 0.95, within 3σ (binomial at the expected coverage)."""
+    pits, mu, sd, th = _synthetic(5000, 2, 1.0, 21)
+    local = sd[:, 0] < np.quantile(sd[:, 0], 0.2)
+    sd_reported = sd.copy()
+    sd_reported[local, 0] *= 0.8
+    pits[local, 0] = stats.norm.cdf((th[local, 0] - mu[local, 0]) / sd_reported[local, 0])
+    rows = split_by_statistic(pits, mu, sd_reported, th, sd_reported[:, 0], bins=5)
+    assert [r["n"] for r in rows] == [1000] * 5
+    for b, row in enumerate(rows):
+        for j in range(2):
+            narrow = b == 0 and j == 0
+            z2, c95 = row["z2"][j], row["coverage_95"][j]
+            assert abs(z2["value"] - (1 / 0.64 if narrow else 1.0)) < 3 * z2["error"]
+            expected = 2 * stats.norm.cdf(1.959964 * 0.8) - 1 if narrow else 0.95
+            binomial = np.sqrt(expected * (1 - expected) / row["n"])
+            assert abs(c95["fraction"] - expected) < 3 * binomial

@@ -147,6 +147,47 @@ def mean_squared_z(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> di
     return {"value": float(z2.mean()), "error": float(z2.std(ddof=1) / math.sqrt(n)), "n": n}
 
 
+def split_by_statistic(
+    pits: np.ndarray,
+    means: np.ndarray,
+    sds: np.ndarray,
+    truths: np.ndarray,
+    statistic: np.ndarray,
+    *,
+    bins: int = 5,
+) -> list[dict]:
+    """Coverage and :func:`mean_squared_z` of every parameter in quantile bins of a statistic of
+    the data (one number per fit: a posterior σ, an estimated mass, a count of galaxies).
+
+    Calibrated posteriors cover their truths conditionally on any function of the data (for
+    each catalogue P(θ* in its interval | data) is the level), so every bin must pass on its
+    own; a shortfall confined to one bin locates its cause, one spread evenly over the bins is
+    global. The statistic must not use the truth (coverage conditional on the truth is not
+    guaranteed). ``pits``, ``means``, ``sds``, ``truths`` are (fits, D); each bin gives its
+    range, n, per parameter the 68% and 95% :func:`coverage` and E[z²], and the mean over
+    parameters of the 68% and 95% coverage."""
+    pits, means, sds, truths = (np.asarray(a, float) for a in (pits, means, sds, truths))
+    statistic = np.asarray(statistic, float)
+    edges = np.quantile(statistic, np.linspace(0.0, 1.0, bins + 1))
+    which = np.clip(np.searchsorted(edges, statistic, side="right") - 1, 0, bins - 1)
+    inside = {}
+    for p in CREDIBLE_LEVELS:
+        lo, hi = central_quantiles(p)
+        inside[round(100 * p)] = (pits >= lo) & (pits <= hi)
+    out = []
+    for b in range(bins):
+        sel = which == b
+        row = {"lo": float(edges[b]), "hi": float(edges[b + 1]), "n": int(sel.sum())}
+        for level, flags in inside.items():
+            row[f"coverage_{level}"] = [coverage(col) for col in flags[sel].T]
+            row[f"mean_coverage_{level}"] = float(flags[sel].mean()) if sel.any() else math.nan
+        row["z2"] = [
+            mean_squared_z(means[sel, j], sds[sel, j], truths[sel, j]) for j in range(pits.shape[1])
+        ]
+        out.append(row)
+    return out
+
+
 def position_variance_ratios(
     names: list[str], means: np.ndarray, sds: np.ndarray, truths: np.ndarray
 ) -> dict[str, dict]:
