@@ -325,6 +325,63 @@ def _initial_live_points(rstate, nlive: int, ndim: int, prior_transform, loglike
     return [u0, v0, _batched(loglike, v0)]
 
 
+#: the dynesty sampler class of each ``method``
+_SAMPLERS = {"static": dynesty.NestedSampler, "dynamic": dynesty.DynamicNestedSampler}
+
+
+def _new_static_sampler(loglike, prior_transform, ndim: int, nlive: int, rstate, kwargs: dict):
+    """A static sampler started from prior draws, with the phase before its first bound update
+    batched too."""
+    sampler = dynesty.NestedSampler(
+        loglike,
+        prior_transform,
+        ndim,
+        nlive=nlive,
+        rstate=rstate,
+        live_points=_initial_live_points(rstate, nlive, ndim, prior_transform, loglike),
+        **kwargs,
+    )
+    if isinstance(kwargs["sample"], _SharesModel):
+        # dynesty's constructor fixes its point-by-point unit-cube sampler for that phase
+        sampler.internal_sampler = BatchedUnitCube(
+            ndim=ndim, loglike=loglike, transform=prior_transform
+        )
+    return sampler
+
+
+def _dynamic_settings(spec: SamplerSpec, live_points: list | None) -> dict[str, Any]:
+    """``run_nested`` arguments of a dynamic run: its batches, their weight and stopping rule,
+    and the initial live points (None on resume)."""
+    out = {
+        "nlive_batch": spec.nlive_batch or spec.nlive,
+        "wt_kwargs": {"pfrac": spec.pfrac},
+        "maxbatch": None if spec.maxbatch is None else int(spec.maxbatch),
+        "use_stop": spec.maxbatch is None,
+    }
+    if live_points is not None:
+        out["live_points"] = live_points
+    return out
+
+
+def _collected(res, spec: SamplerSpec, runtime_s: float) -> NestedRun:
+    """A :class:`NestedRun` from dynesty's results object."""
+    return NestedRun(
+        samples=np.asarray(res.samples),
+        samples_u=np.asarray(res.samples_u),
+        logl=np.asarray(res.logl),
+        logwt=np.asarray(res.logwt),
+        logvol=np.asarray(res.logvol),
+        logz=float(np.asarray(res.logz)[-1]),
+        logzerr=float(np.asarray(res.logzerr)[-1]),
+        information=float(np.asarray(res.information)[-1]),
+        ncall=int(np.sum(res.ncall)),
+        niter=int(res.niter),
+        runtime_s=runtime_s,
+        method=spec.method,
+        settings=spec.model_dump(),
+    )
+
+
 def run_nested(
     loglike,
     prior_transform,
@@ -370,63 +427,24 @@ def run_nested(
             "save_bounds": False,
             "resume": resumed,
         }
-        if method == "static":
-            if resumed:
-                sampler = dynesty.NestedSampler.restore(ckpt, pool=kwargs.get("pool"))
-            else:
-                sampler = dynesty.NestedSampler(
-                    loglike,
-                    prior_transform,
-                    ndim,
-                    nlive=nlive,
-                    rstate=rstate,
-                    live_points=_initial_live_points(rstate, nlive, ndim, prior_transform, loglike),
-                    **kwargs,
-                )
-                if isinstance(kwargs["sample"], _SharesModel):
-                    # dynesty's constructor fixes its point-by-point unit-cube sampler for the
-                    # phase before the first bound update; that phase is batched too
-                    sampler.internal_sampler = BatchedUnitCube(
-                        ndim=ndim, loglike=loglike, transform=prior_transform
-                    )
-            sampler.run_nested(dlogz=dlogz, **common)
-        elif method == "dynamic":
-            if resumed:
-                sampler = dynesty.DynamicNestedSampler.restore(ckpt, pool=kwargs.get("pool"))
-            else:
-                sampler = dynesty.DynamicNestedSampler(
-                    loglike, prior_transform, ndim, nlive=nlive, rstate=rstate, **kwargs
-                )
-            maxbatch = spec.maxbatch
-            dyn = {
-                "nlive_batch": spec.nlive_batch or nlive,
-                "wt_kwargs": {"pfrac": spec.pfrac},
-                "maxbatch": None if maxbatch is None else int(maxbatch),
-                "use_stop": maxbatch is None,
-            }
-            if not resumed:
-                dyn["live_points"] = _initial_live_points(
-                    rstate, nlive, ndim, prior_transform, loglike
-                )
-            sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **dyn, **common)
+        if resumed:
+            sampler = _SAMPLERS[method].restore(ckpt, pool=kwargs.get("pool"))
+        elif method == "static":
+            sampler = _new_static_sampler(loglike, prior_transform, ndim, nlive, rstate, kwargs)
         else:
-            raise ValueError(f"unknown sampling method {method!r}")
-    res = sampler.results
-    run = NestedRun(
-        samples=np.asarray(res.samples),
-        samples_u=np.asarray(res.samples_u),
-        logl=np.asarray(res.logl),
-        logwt=np.asarray(res.logwt),
-        logvol=np.asarray(res.logvol),
-        logz=float(np.asarray(res.logz)[-1]),
-        logzerr=float(np.asarray(res.logzerr)[-1]),
-        information=float(np.asarray(res.information)[-1]),
-        ncall=int(np.sum(res.ncall)),
-        niter=int(res.niter),
-        runtime_s=time.process_time() - t0,
-        method=method,
-        settings=spec.model_dump(),
-    )
+            sampler = dynesty.DynamicNestedSampler(
+                loglike, prior_transform, ndim, nlive=nlive, rstate=rstate, **kwargs
+            )
+        if method == "static":
+            sampler.run_nested(dlogz=dlogz, **common)
+        else:
+            live = (
+                None if resumed
+                else _initial_live_points(rstate, nlive, ndim, prior_transform, loglike)
+            )  # fmt: skip
+            dyn = _dynamic_settings(spec, live)
+            sampler.run_nested(dlogz_init=dlogz, nlive_init=nlive, **dyn, **common)
+    run = _collected(sampler.results, spec, time.process_time() - t0)
     if resumed:
         run.settings["resumed"] = True
     return run
