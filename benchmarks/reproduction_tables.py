@@ -2,12 +2,15 @@
 
     python benchmarks/reproduction_tables.py FIGURE LABEL=RUN_DIR [LABEL=RUN_DIR ...]
         [--json docs/data/reproduction.json] [--figures docs/figures/reproduction]
+        [--comparisons-only]
 
 prints FIGURE's Markdown tables (one column per labelled run, e.g. ``exact=out/fig4_exact
 "option 7"=out/fig4_opt7``, each restricted to the cells every run has), stores its numbers
 under FIGURE in the JSON file (the data the document's tables are made from, read by
 tests/test_reproduction.py) and draws each run's δ figure (the report's, ML) as
-FIGURE_LABEL.png.
+FIGURE_LABEL.png. A run fitted with several models (the profile comparison) also gets the
+tables of its evidence comparisons (``analysis.reproduction.comparison_summary``);
+``--comparisons-only`` keeps only those.
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ def main() -> None:
     ap.add_argument("runs", nargs="+", help="LABEL=RUN_DIR")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--figures", type=Path, default=None)
+    ap.add_argument("--comparisons-only", action="store_true",
+                    help="only the evidence comparisons, not the offsets")  # fmt: skip
     args = ap.parse_args()
     dirs = dict(item.split("=", 1) for item in args.runs)
     rows = common_cells({label: study_rows(d) for label, d in dirs.items()})
@@ -50,6 +55,9 @@ def main() -> None:
         analyses[label] = study_analysis(run_dir, rows[label])
         summaries[label] = figure_summary(analyses[label])
         summaries[label]["run_dir"] = run_dir
+        if args.comparisons_only:
+            summaries[label]["halos"] = {}
+            summaries[label].pop("forecast", None)
     print(markdown_tables(summaries))
     if args.json is not None:
         data = json.loads(args.json.read_text()) if args.json.exists() else {}

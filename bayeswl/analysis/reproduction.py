@@ -10,9 +10,10 @@ error of the mean over realisations (1σ).
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from pathlib import Path
 
-from .study_numbers import analyse, collect
+from .study_numbers import DETECTION_LN_B, analyse, collect
 
 DIRECTIONS = ("radial", "tangential")
 
@@ -86,6 +87,8 @@ def figure_summary(analysis: dict, *, estimator: str = "ml") -> dict:
                 "coverage": {k: cov[k] for k in ("68", "95")},
             }
         out["halos"][h] = per_dir
+    if analysis.get("profile_comparison"):
+        out["comparisons"] = comparison_summary(analysis)
     fc = analysis.get("forecast") or {}
     if fc.get("per_x"):
         out["forecast"] = {
@@ -93,6 +96,75 @@ def figure_summary(analysis: dict, *, estimator: str = "ml") -> dict:
             for p in fc["per_x"]
         }
     return out
+
+
+def comparison_summary(analysis: dict) -> dict:
+    """The evidence comparisons of a study fitted with several models (the report's
+    ``profile_comparison``: the primary model A against each other model B), per truth cell
+    (configuration, its true main-halo profile family, x value): the number of catalogues, the
+    fraction in which the evidence is right (a profile comparison: it prefers the true
+    profile's family; a sub-halo against none: ln B > 0, the sub-halo favoured) with its
+    binomial 1σ error, the mean ln B = ln Z(A) − ln Z(B) with its standard error over
+    catalogues, and the fraction with ln B > ``DETECTION_LN_B`` (2.5)."""
+    out = {}
+    for other, c in analysis["profile_comparison"].items():
+        cells: dict[str, list[tuple[float, bool]]] = defaultdict(list)
+        for p in c["pairs"]:
+            x = p["mass"] if analysis["x_axis"] == "mass" else None
+            label = f"{p['config']} ({p['true_family']} truth)"
+            label += "" if x is None else f" @ {_x_label(analysis, x)}"
+            right = (
+                (p["ln_B"] > 0) == (p["true_family"] == p["family_A"])
+                if c["kind"] == "profile"
+                else p["ln_B"] > 0
+            )
+            cells[label].append((p["ln_B"], right))
+        per_cell = {}
+        for label, v in sorted(cells.items()):
+            n = len(v)
+            lnb = [b for b, _ in v]
+            f = sum(ok for _, ok in v) / n
+            mean = sum(lnb) / n
+            sd = math.sqrt(sum((b - mean) ** 2 for b in lnb) / (n - 1)) if n > 1 else math.nan
+            per_cell[label] = {
+                "n": n,
+                "right": [f, math.sqrt(f * (1 - f) / n)],
+                "mean_ln_B": [mean, sd / math.sqrt(n)],
+                "above_threshold": sum(b > DETECTION_LN_B for b in lnb) / n,
+            }
+        out[other] = {"A": c["A"], "B": other, "kind": c["kind"], "cells": per_cell}
+    return out
+
+
+def _comparison_tables(summaries: dict[str, dict]) -> list[str]:
+    labels = list(summaries)
+    first = summaries[labels[0]]["comparisons"]
+    lines: list[str] = []
+    for other, c in first.items():
+        right = "true profile preferred" if c["kind"] == "profile" else "sub-halo favoured"
+        lines += [f"**{c['A']} vs {other}** (fractions of catalogues, 1σ errors)", ""]
+        lines += _head(
+            "truth",
+            [f"{right}, {lab}" for lab in labels]
+            + [f"mean ln B, {lab}" for lab in labels]
+            + [f"ln B > {DETECTION_LN_B:g}, {lab}" for lab in labels],
+        )
+        for cell in c["cells"]:
+            per = [summaries[lab]["comparisons"].get(other, {}).get("cells", {}).get(cell)
+                   for lab in labels]  # fmt: skip
+            lines.append(
+                _row(
+                    cell,
+                    [
+                        f"{v['right'][0]:.2f} ± {v['right'][1]:.2f} [{v['n']}]" if v else "—"
+                        for v in per
+                    ]  # fmt: skip
+                    + [_pm(*v["mean_ln_B"]) if v else "—" for v in per]
+                    + [f"{v['above_threshold']:.2f}" if v else "—" for v in per],
+                )
+            )
+        lines.append("")
+    return lines
 
 
 def _coverage_text(c: dict) -> str:
@@ -183,4 +255,6 @@ def markdown_tables(summaries: dict[str, dict], *, halos: list[str] | None = Non
                 _row(x, [_forecast_text(summaries[lab]["forecast"].get(x)) for lab in labels])
             )
         lines.append("")
+    if all("comparisons" in s for s in summaries.values()):
+        lines += _comparison_tables(summaries)
     return "\n".join(lines)
