@@ -10,6 +10,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 
 from bayeswl.batch.driver import run_batch, run_tasks
 from bayeswl.batch.runspec import load_run
@@ -524,6 +525,34 @@ def test_rerun_with_other_inputs_is_refused_unless_restarted(files, tmp_path):
     # --restart sets the old results aside, then runs the new study
     s = run_batch(load_run(p2), out, workers=1, progress=False, restart=True)
     assert s["ran"] == 1 and len(list((out / "superseded").rglob("r*.h5"))) == 2
+
+
+def test_a_model_is_compared_as_validated_and_old_manifests_resume(files, tmp_path):
+    """The run directory hashes each model as validated: the same model written otherwise (a
+    comment, another key order, ``uniform(-5.0, 5.0)``) is the same study, a changed prior is
+    not; a manifest of an earlier version (models hashed under ``models.NAME`` as read) resumes
+    without its models compared, and records the new hash."""
+    out = tmp_path / "out"
+    run_batch(load_run(_run_file(tmp_path, files, nreal=1)), out, workers=1, progress=False)
+    same = "# the same model, written otherwise\n" + MODEL.replace(
+        "x: uniform(-5, 5)\n    y: fixed(0)", "y: fixed(0)\n    x: uniform(-5.0, 5.0)"
+    )
+    (files / "same.yaml").write_text(same)
+    p = _run_file(tmp_path, files, nreal=2, model=files / "same.yaml", name="same")
+    assert run_batch(load_run(p), out, workers=1, progress=False)["ran"] == 1
+    man = out / "run.yaml"
+    data = yaml.safe_load(man.read_text())
+    new_key = "models.sis_tiny (validated)"
+    data["inputs"] = {k: v for k, v in data["inputs"].items() if k != new_key}
+    data["inputs"]["models.sis_tiny"] = "sha256 of the mapping as an earlier version read it"
+    man.write_text(yaml.safe_dump(data))
+    p3 = _run_file(tmp_path, files, nreal=3, name="run3")
+    assert run_batch(load_run(p3), out, workers=1, progress=False)["ran"] == 1
+    assert new_key in yaml.safe_load(man.read_text())["inputs"]
+    (files / "wider.yaml").write_text(MODEL.replace("uniform(-5, 5)", "uniform(-6, 6)"))
+    p4 = _run_file(tmp_path, files, nreal=3, model=files / "wider.yaml", name="wider")
+    with pytest.raises(BayeswlInputError, match=r"changed: models.sis_tiny \(validated\)"):
+        run_batch(load_run(p4), out, workers=1, progress=False)
 
 
 def test_catalogue_formats_and_bad_columns(files, tmp_path, capsys):
