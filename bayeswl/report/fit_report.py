@@ -188,6 +188,55 @@ def _detection_blocks(report: dict) -> list[tuple]:
     return out
 
 
+def _sky_blocks(res: FitResult, report: dict) -> list[tuple]:
+    """The halos' estimated positions on the sky (a catalogue read with its RA/Dec)."""
+    c = res.sky
+    return [
+        ("h2", "Positions on the sky"),
+        (
+            "table",
+            (
+                f"halo positions (ICRS, degrees), tangent point ({c['centre_ra']:.6f}, "
+                f"{c['centre_dec']:+.6f}); survey calibration applied: "
+                f"{c.get('calibration_json') or '{}'}",
+                [
+                    "halo",
+                    "estimator",
+                    "RA [deg]",
+                    "Dec [deg]",
+                    "σ west, north [″]",
+                    "1σ ellipse a, b [″], PA [° E of N]",
+                ],  # fmt: skip
+                [
+                    [
+                        r["halo"],
+                        r["estimator"],
+                        f"{r['ra_deg']:.6f}",
+                        f"{r['dec_deg']:+.6f}",
+                        f"{r['sigma_west_arcsec']:.2f}, {r['sigma_north_arcsec']:.2f}",
+                        f"{r['ellipse_68']['a_arcsec']:.2f}, {r['ellipse_68']['b_arcsec']:.2f}"
+                        f", {r['ellipse_68']['pa_deg']:.0f}",
+                    ]
+                    for r in report["sky"]
+                ],  # fmt: skip
+            ),
+        ),
+    ]
+
+
+def _shear_profile_blocks(report: dict) -> list[tuple]:
+    """The shear profile about the first halo and its caption."""
+    p = report["shear_profile"]
+    caption = (
+        "Tangential and cross reduced shear of the fitted galaxies (ε) in radial bins about "
+        "the first halo at the ML point, 1σ errors, the model's tangential shear at the ML "
+        "point and its 68% band over 40 posterior draws. "
+        f"χ² to zero: tangential {p['chi2_t']:.1f}, cross {p['chi2_x']:.1f} for {p['dof']} "
+        f"bins (p = {p['p_x']:.2g}: a lens makes no cross shear)."
+    )
+    return [("h2", "Shear profile"), ("img", ("shear_profile.png", caption))]
+
+
 def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
     b: list[tuple] = [
         ("h1", f"bayeswl fit report: {Path(report['result']).name}"),
@@ -231,49 +280,9 @@ def _blocks(res: FitResult, report: dict, summaries) -> list[tuple]:
         ),
     ]
     if report["sky"]:
-        c = res.sky
-        b.append(("h2", "Positions on the sky"))
-        b.append(
-            (
-                "table",
-                (
-                    f"halo positions (ICRS, degrees), tangent point ({c['centre_ra']:.6f}, "
-                    f"{c['centre_dec']:+.6f}); survey calibration applied: "
-                    f"{c.get('calibration_json') or '{}'}",
-                    [
-                        "halo",
-                        "estimator",
-                        "RA [deg]",
-                        "Dec [deg]",
-                        "σ west, north [″]",
-                        "1σ ellipse a, b [″], PA [° E of N]",
-                    ],  # fmt: skip
-                    [
-                        [
-                            r["halo"],
-                            r["estimator"],
-                            f"{r['ra_deg']:.6f}",
-                            f"{r['dec_deg']:+.6f}",
-                            f"{r['sigma_west_arcsec']:.2f}, {r['sigma_north_arcsec']:.2f}",
-                            f"{r['ellipse_68']['a_arcsec']:.2f}, {r['ellipse_68']['b_arcsec']:.2f}"
-                            f", {r['ellipse_68']['pa_deg']:.0f}",
-                        ]
-                        for r in report["sky"]
-                    ],  # fmt: skip
-                ),
-            )
-        )
+        b += _sky_blocks(res, report)
     if "shear_profile" in report["figures"]:
-        p = report["shear_profile"]
-        b.append(("h2", "Shear profile"))
-        caption = (
-            "Tangential and cross reduced shear of the fitted galaxies (ε) in radial bins about "
-            "the first halo at the ML point, 1σ errors, the model's tangential shear at the ML "
-            "point and its 68% band over 40 posterior draws. "
-            f"χ² to zero: tangential {p['chi2_t']:.1f}, cross {p['chi2_x']:.1f} for {p['dof']} "
-            f"bins (p = {p['p_x']:.2g}: a lens makes no cross shear)."
-        )
-        b.append(("img", ("shear_profile.png", caption)))
+        b += _shear_profile_blocks(report)
     b.append(("h2", "Posterior"))
     has_truth = bool(np.isfinite(res.truth).any())
     b.append(("img", ("corner.png", CORNER_CAPTION if has_truth else CORNER_CAPTION_NO_TRUTH)))
