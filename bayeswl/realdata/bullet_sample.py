@@ -23,6 +23,71 @@ from ..simulate import simulate
 from .sky import tangent_to_sky
 
 
+def _one_cluster(
+    rng: np.random.Generator, name: str, base: dict, out: Path, *, offset: float,
+    main_mass: float, sub_mass: tuple[float, float],
+) -> dict:  # fmt: skip
+    """Draw one cluster (its sky centre, the gas peak 40–70″ from the main halo, the dark matter
+    ``offset`` ″ behind it towards the main halo, the sub-halo mass), simulate its catalogue,
+    write it as ``out/NAME.fits`` (RA, DEC, E1, E2) and return its cluster-file entry with the
+    true dark-matter position under ``truth``."""
+    centre = SkyCoord(
+        rng.uniform(0, 360) * u.deg, np.rad2deg(np.arcsin(rng.uniform(-0.9, 0.9))) * u.deg
+    )
+    ang = rng.uniform(0, 2 * np.pi)
+    dist = rng.uniform(40, 70)
+    gas = dist * np.array([np.cos(ang), np.sin(ang)])
+    dm = gas - offset * gas / dist
+    f = dict(base, name=name, seed=int(rng.integers(2**31)))
+    f["halos"] = {
+        "main": {"profile": "nfw", "x": 0.0, "y": 0.0, "m200": main_mass,
+                 "concentration": "maccio08"},
+        "sub1": {"profile": "nfw", "x": float(dm[0]), "y": float(dm[1]),
+                 "m200": float(rng.uniform(*sub_mass)), "concentration": "maccio08"},
+    }  # fmt: skip
+    table = simulate(field_from_dict(f, source=name), 0)
+    ra, dec = tangent_to_sky(table["x"], table["y"], centre)
+    cat = Table({"RA": ra, "DEC": dec, "E1": np.asarray(table["e1"], np.float32),
+                 "E2": np.asarray(table["e2"], np.float32)})  # fmt: skip
+    cat.write(out / f"{name}.fits", overwrite=True)
+    gra, gdec = tangent_to_sky([gas[0]], [gas[1]], centre)
+    return {
+        "name": name,
+        "catalogue": f"{name}.fits",
+        "centre": {"ra": float(centre.ra.deg), "dec": float(centre.dec.deg)},
+        "peaks": {
+            "main": {"ra": float(centre.ra.deg), "dec": float(centre.dec.deg)},
+            "sub1": {"ra": float(gra[0]), "dec": float(gdec[0])},
+        },
+        "truth": {"sub1_dm_x": float(dm[0]), "sub1_dm_y": float(dm[1])},
+    }
+
+
+def _cluster_file_text(clusters: list[dict], *, offset: float, seed: int, nlive: int) -> str:
+    """``clusters.yaml``: a header with the true dark-matter positions, then the cluster file
+    (the truths left out of its entries)."""
+    doc = {
+        "name": "simulated_bullet_sample",
+        "defaults": {
+            "z_lens": 0.6,
+            "field_size": 200,
+            "columns": {"ra": "RA", "dec": "DEC", "e1": "E1", "e2": "E2"},
+            "model": {"sampler": {"nlive": nlive}},
+        },
+        "clusters": [{k: v for k, v in c.items() if k != "truth"} for c in clusters],
+    }
+    header = (
+        f'# {len(clusters)} simulated clusters with a {offset}" radial gas - dark-matter offset '
+        f"(b_r = +{offset}, b_t = 0);\n# written by bayeswl.realdata.bullet_sample.make_sample"
+        f"(seed={seed}). True DM positions (arcsec about each centre):\n"
+    )
+    header += "".join(
+        f"#   {c['name']}: ({c['truth']['sub1_dm_x']:.3f}, {c['truth']['sub1_dm_y']:.3f})\n"
+        for c in clusters
+    )
+    return header + yaml.safe_dump(doc, sort_keys=False)
+
+
 def make_sample(
     out: Path,
     *,
@@ -37,76 +102,12 @@ def make_sample(
     rng = np.random.default_rng(seed)
     out.mkdir(parents=True, exist_ok=True)
     base = yaml.safe_load(shipped("runs/fields/baseline.yaml").read_text())
-    clusters = []
-    for i in range(n):
-        name = f"sim{i:02d}"
-        centre = SkyCoord(
-            rng.uniform(0, 360) * u.deg, np.rad2deg(np.arcsin(rng.uniform(-0.9, 0.9))) * u.deg
-        )
-        ang = rng.uniform(0, 2 * np.pi)
-        dist = rng.uniform(40, 70)
-        gas = dist * np.array([np.cos(ang), np.sin(ang)])
-        dm = gas - offset * gas / dist
-        f = dict(base, name=name, seed=int(rng.integers(2**31)))
-        f["halos"] = {
-            "main": {
-                "profile": "nfw",
-                "x": 0.0,
-                "y": 0.0,
-                "m200": main_mass,
-                "concentration": "maccio08",
-            },
-            "sub1": {
-                "profile": "nfw",
-                "x": float(dm[0]),
-                "y": float(dm[1]),
-                "m200": float(rng.uniform(*sub_mass)),
-                "concentration": "maccio08",
-            },
-        }
-        table = simulate(field_from_dict(f, source=name), 0)
-        ra, dec = tangent_to_sky(table["x"], table["y"], centre)
-        cat = Table(
-            {
-                "RA": ra,
-                "DEC": dec,
-                "E1": np.asarray(table["e1"], np.float32),
-                "E2": np.asarray(table["e2"], np.float32),
-            }
-        )
-        cat.write(out / f"{name}.fits", overwrite=True)
-        gra, gdec = tangent_to_sky([gas[0]], [gas[1]], centre)
-        clusters.append(
-            {
-                "name": name,
-                "catalogue": f"{name}.fits",
-                "centre": {"ra": float(centre.ra.deg), "dec": float(centre.dec.deg)},
-                "peaks": {
-                    "main": {"ra": float(centre.ra.deg), "dec": float(centre.dec.deg)},
-                    "sub1": {"ra": float(gra[0]), "dec": float(gdec[0])},
-                },
-                "truth": {"sub1_dm_x": float(dm[0]), "sub1_dm_y": float(dm[1])},
-            }
-        )
-    doc = {
-        "name": "simulated_bullet_sample",
-        "defaults": {
-            "z_lens": 0.6,
-            "field_size": 200,
-            "columns": {"ra": "RA", "dec": "DEC", "e1": "E1", "e2": "E2"},
-            "model": {"sampler": {"nlive": nlive}},
-        },
-        "clusters": [{k: v for k, v in c.items() if k != "truth"} for c in clusters],
-    }
-    header = (
-        f'# {n} simulated clusters with a {offset}" radial gas - dark-matter offset '
-        f"(b_r = +{offset}, b_t = 0);\n# written by bayeswl.realdata.bullet_sample.make_sample"
-        f"(seed={seed}). True DM positions (arcsec about each centre):\n"
-    )
-    header += "".join(
-        f"#   {c['name']}: ({c['truth']['sub1_dm_x']:.3f}, {c['truth']['sub1_dm_y']:.3f})\n"
-        for c in clusters
-    )
+    clusters = [
+        _one_cluster(
+            rng, f"sim{i:02d}", base, out, offset=offset, main_mass=main_mass, sub_mass=sub_mass
+        )  # fmt: skip
+        for i in range(n)
+    ]
     path = out / "clusters.yaml"
-    path.write_text(header + yaml.safe_dump(doc, sort_keys=False))
+    path.write_text(_cluster_file_text(clusters, offset=offset, seed=seed, nlive=nlive))
     return path
