@@ -128,16 +128,14 @@ class Simulator:
     def geometry(self) -> LensGeometry:
         return LensGeometry(self.field.z_lens, make_cosmology(self.field.cosmology))
 
-    def realisation(self, k: int = 0, *, seed: int | None = None) -> Table:
-        """The catalogue of realisation ``k`` (the field's seed unless ``seed`` is given)."""
+    def _sources(self, rng: dict, truth: dict, geo: LensGeometry):
+        """Positions [arcsec] and true redshifts of the background galaxies (uniform over the
+        field, Poisson in number unless the field fixes it; z fixed or Smail) followed by the
+        cluster members (at z_lens, following the main halo's projected profile), and the
+        number of background galaxies."""
         f = self.field
-        seed = f.seed if seed is None else int(seed)
-        rng = realisation_rngs(seed, k)
-        geo = self.geometry
-        truth = f.truth()
-        gal, con = f.galaxies, f.contaminants
+        gal = f.galaxies
         half = gal.field_size / 2.0
-
         n_bg = (
             int(rng["positions"].poisson(gal.n_expected))
             if gal.poisson
@@ -149,13 +147,25 @@ class Simulator:
             z = np.full(n_bg, gal.redshift.z)
         else:
             z = smail_distribution(gal.redshift.z_med).rvs(size=n_bg, random_state=rng["redshifts"])
-        n_mem = int(round(con.member_fraction * n_bg))
+        n_mem = int(round(f.contaminants.member_fraction * n_bg))
         if n_mem:
             mx, my = sample_members(
                 rng["members"], n_mem, next(iter(truth.values())), gal.field_size, geo
             )
             x, y = np.concatenate([x, mx]), np.concatenate([y, my])
             z = np.concatenate([z, np.full(n_mem, f.z_lens)])
+        return x, y, z, n_bg
+
+    def realisation(self, k: int = 0, *, seed: int | None = None) -> Table:
+        """The catalogue of realisation ``k`` (the field's seed unless ``seed`` is given)."""
+        f = self.field
+        seed = f.seed if seed is None else int(seed)
+        rng = realisation_rngs(seed, k)
+        geo = self.geometry
+        truth = f.truth()
+        gal, con = f.galaxies, f.contaminants
+        x, y, z, n_bg = self._sources(rng, truth, geo)
+        n_mem = x.size - n_bg
         member = np.arange(x.size) >= n_bg
         beta = geo.beta(z)
 
@@ -179,20 +189,9 @@ class Simulator:
         if epsilon:  # the catalogue's e1, e2 are χ in every convention (CONVENTIONS)
             e_int, e_obs = epsilon_to_chi(e_int), epsilon_to_chi(e_obs)
         table = Table(
-            {
-                "x": x,
-                "y": y,
-                "z": z,
-                "e1": e_obs.real,
-                "e2": e_obs.imag,
-                "e1_int": e_int.real,
-                "e2_int": e_int.imag,
-                "kappa": kappa,
-                "g1": g.real,
-                "g2": g.imag,
-                "member": member,
-            }
-        )
+            {"x": x, "y": y, "z": z, "e1": e_obs.real, "e2": e_obs.imag, "e1_int": e_int.real,
+             "e2_int": e_int.imag, "kappa": kappa, "g1": g.real, "g2": g.imag, "member": member}
+        )  # fmt: skip
         if gal.redshift.photo_z_error > 0:
             table["z_true"] = z_true
         if con.noise_form == "gaussian":
