@@ -83,17 +83,7 @@ def fit_catalogue(
     """
     source = str(catalogue_path or "<catalogue>")
     space = ModelSpace(model)
-    truth = dict(table.meta.get("truth") or {})
-    if truth and check_truth:
-        space.check_truth(truth)
-    cat_z = table.meta.get("z_lens")
-    if cat_z is not None and abs(float(cat_z) - model.z_lens) > 1e-9:  # simulated for another
-        raise BayeswlInputError(
-            f"the catalogue was made for z_lens = {float(cat_z):g}",
-            source=model.source,
-            key="z_lens",
-            value=model.z_lens,
-        )
+    truth = _checked_truth(table, model, space, check_truth)
     loglike = build_likelihood(space, table, source=source)
     settings = sampler_settings(model, seed=seed, nlive=nlive)
     volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
@@ -101,10 +91,7 @@ def fit_catalogue(
     if ckpt is not None:
         fp = fingerprint(model, loglike, settings)
         resume = _check_resume(ckpt, fp, resume)
-    engine = run_nested
-    if settings.engine == "nautilus":  # imported only when used (it loads scikit-learn)
-        from .sampling.nautilus_engine import run_nautilus as engine
-    run = engine(
+    run = _engine(settings.engine)(
         loglike,
         PriorTransform(space),
         space.ndim,
@@ -121,22 +108,7 @@ def fit_catalogue(
     )
     est["ml_polished"] = polished.theta
     evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
-    logz_none = loglike.no_lens_logl()
-    attrs = {
-        **evidence,
-        "logz_no_lens": logz_none,
-        "ln_b_vs_no_lens": evidence["logz"] - logz_none,
-        **_run_attrs(run),
-        "model_name": model.name,
-        "n_galaxies": int(loglike.e.size),
-        "likelihood_form": loglike.form,
-        "shape_errors": shape_error_column(model.likelihood, table) or "model",
-        "catalogue_data_sha256": catalogue_data_sha256(table),
-        "logl_max_sampled": polished.logl_start,
-        "logl_max_polished": polished.logl,
-        "polish_nfev": polished.nfev,
-        "polish_converged": polished.converged,
-    }
+    attrs = _fit_attrs(model, table, loglike, run, evidence, polished)
     draws = posterior_draws(run.samples, run.weights(), settings.seed)
     diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
     attrs["shear_profile_json"] = json.dumps(diag["profile"])
@@ -175,6 +147,54 @@ def _checkpoint_path(out: str | Path | None, engine: str) -> Path | None:
     if engine == "dynesty" and not _checkpoint_key_available():
         return None
     return Path(out).with_name(Path(out).name + suffix)
+
+
+def _checked_truth(table: Table, model: ModelConfig, space: ModelSpace, check_truth: bool) -> dict:
+    """The catalogue's truth ({} for real data), checked against the model's priors (unless
+    ``check_truth`` is false); a simulated catalogue must be for the model's z_lens."""
+    truth = dict(table.meta.get("truth") or {})
+    if truth and check_truth:
+        space.check_truth(truth)
+    cat_z = table.meta.get("z_lens")
+    if cat_z is not None and abs(float(cat_z) - model.z_lens) > 1e-9:  # simulated for another
+        raise BayeswlInputError(
+            f"the catalogue was made for z_lens = {float(cat_z):g}",
+            source=model.source,
+            key="z_lens",
+            value=model.z_lens,
+        )
+    return truth
+
+
+def _engine(name: str):
+    """The sampling function of ``sampler.engine``: nautilus is imported only when used (it
+    loads scikit-learn)."""
+    if name == "nautilus":
+        from .sampling.nautilus_engine import run_nautilus
+
+        return run_nautilus
+    return run_nested
+
+
+def _fit_attrs(model: ModelConfig, table: Table, loglike, run, evidence: dict, polished) -> dict:
+    """The result's attributes: the evidence (prior-volume corrected) and its Bayes factor
+    against no lens, the sampler's numbers, what was fitted, and the ML polish."""
+    logz_none = loglike.no_lens_logl()
+    return {
+        **evidence,
+        "logz_no_lens": logz_none,
+        "ln_b_vs_no_lens": evidence["logz"] - logz_none,
+        **_run_attrs(run),
+        "model_name": model.name,
+        "n_galaxies": int(loglike.e.size),
+        "likelihood_form": loglike.form,
+        "shape_errors": shape_error_column(model.likelihood, table) or "model",
+        "catalogue_data_sha256": catalogue_data_sha256(table),
+        "logl_max_sampled": polished.logl_start,
+        "logl_max_polished": polished.logl,
+        "polish_nfev": polished.nfev,
+        "polish_converged": polished.converged,
+    }
 
 
 def _run_attrs(run) -> dict:
