@@ -13,7 +13,8 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-from .study_numbers import DETECTION_LN_B, analyse, collect
+from .bias import mean_and_error
+from .study_numbers import DETECTION_LN_B, analyse, collect, evidence_is_right
 
 DIRECTIONS = ("radial", "tangential")
 
@@ -113,23 +114,16 @@ def comparison_summary(analysis: dict) -> dict:
             x = p["mass"] if analysis["x_axis"] == "mass" else None
             label = f"{p['config']} ({p['true_family']} truth)"
             label += "" if x is None else f" @ {_x_label(analysis, x)}"
-            right = (
-                (p["ln_B"] > 0) == (p["true_family"] == p["family_A"])
-                if c["kind"] == "profile"
-                else p["ln_B"] > 0
-            )
-            cells[label].append((p["ln_B"], right))
+            cells[label].append((p["ln_B"], evidence_is_right(p, c["kind"])))
         per_cell = {}
         for label, v in sorted(cells.items()):
-            n = len(v)
-            lnb = [b for b, _ in v]
+            n, lnb = len(v), [b for b, _ in v]
+            mean, err, _ = mean_and_error(lnb)
             f = sum(ok for _, ok in v) / n
-            mean = sum(lnb) / n
-            sd = math.sqrt(sum((b - mean) ** 2 for b in lnb) / (n - 1)) if n > 1 else math.nan
             per_cell[label] = {
                 "n": n,
                 "right": [f, math.sqrt(f * (1 - f) / n)],
-                "mean_ln_B": [mean, sd / math.sqrt(n)],
+                "mean_ln_B": [mean, err],
                 "above_threshold": sum(b > DETECTION_LN_B for b in lnb) / n,
             }
         out[other] = {"A": c["A"], "B": other, "kind": c["kind"], "cells": per_cell}

@@ -283,6 +283,15 @@ def _bias_scatter(rows, halo, estimator, direction) -> dict:
     }
 
 
+def evidence_is_right(pair: dict, kind: str) -> bool:
+    """Whether one catalogue's ln B = ln Z(A) − ln Z(B) points the right way: for a profile
+    comparison it prefers the true profile's family, for a sub-halo against none it favours
+    the sub-halo (ln B > 0)."""
+    if kind == "profile":
+        return (pair["ln_B"] > 0) == (pair["true_family"] == pair["family_A"])
+    return pair["ln_B"] > 0
+
+
 def _profile_comparison(rows, prim, xvar) -> dict:
     by_cat: dict = defaultdict(dict)
     for r in rows:
@@ -331,7 +340,7 @@ def _profile_comparison(rows, prim, xvar) -> dict:
             "pairs": pairs,
         }
         if kind == "profile":
-            right = [(p["ln_B"] > 0) == (p["true_family"] == p["family_A"]) for p in pairs]
+            right = [evidence_is_right(p, kind) for p in pairs]
             entry["fraction_preferring_true_profile"] = float(np.mean(right))
             entry["by_true_family"] = {
                 fam: {
