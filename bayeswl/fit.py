@@ -88,19 +88,7 @@ def fit_catalogue(
     settings = sampler_settings(model, seed=seed, nlive=nlive)
     volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
     ckpt = _checkpoint_path(out, settings.engine)
-    if ckpt is not None:
-        fp = fingerprint(model, loglike, settings)
-        resume = _check_resume(ckpt, fp, resume)
-    run = _engine(settings.engine)(
-        loglike,
-        PriorTransform(space),
-        space.ndim,
-        settings,
-        checkpoint_file=ckpt,
-        checkpoint_tag="" if ckpt is None else json.dumps(fp, sort_keys=True),
-        resume=resume,
-        progress=progress,
-    )
+    run = _sample(model, space, loglike, settings, ckpt, resume=resume, progress=progress)
     log_prior = space.log_prior(run.samples)
     est = estimates(run.samples, run.logwt, run.logl, log_prior)
     polished = polish_maximum(
@@ -135,6 +123,35 @@ def fit_catalogue(
         ckpt.unlink(missing_ok=True)
         _fingerprint_path(ckpt).unlink(missing_ok=True)
     return result
+
+
+def _sample(
+    model: ModelConfig,
+    space: ModelSpace,
+    loglike,
+    settings: SamplerSpec,
+    ckpt: Path | None,
+    *,
+    resume: bool,
+    progress: bool | None,
+):
+    """Run the model's engine, checkpointing to ``ckpt`` (if any) under the fit's fingerprint;
+    ``resume`` continues a checkpoint whose fingerprint matches and refuses any other."""
+    tag = ""
+    if ckpt is not None:
+        fp = fingerprint(model, loglike, settings)
+        resume = _check_resume(ckpt, fp, resume)
+        tag = json.dumps(fp, sort_keys=True)
+    return _engine(settings.engine)(
+        loglike,
+        PriorTransform(space),
+        space.ndim,
+        settings,
+        checkpoint_file=ckpt,
+        checkpoint_tag=tag,
+        resume=resume,
+        progress=progress,
+    )
 
 
 def _checkpoint_path(out: str | Path | None, engine: str) -> Path | None:

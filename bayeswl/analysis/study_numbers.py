@@ -293,83 +293,92 @@ def evidence_is_right(pair: dict, kind: str) -> bool:
 
 
 def _profile_comparison(rows, prim, xvar) -> dict:
+    """Per model B other than ``prim`` (A): ln B = ln Z(A) − ln Z(B) on every catalogue both
+    fitted, what kind of comparison it is, how often the evidence points the right way, and
+    ln B by mass (``xvar`` "mass") or configuration."""
     by_cat: dict = defaultdict(dict)
     for r in rows:
         by_cat[(r["config"], r["mass"], r["realisation"])][r["model"]] = r
     out = {}
     for other in sorted({r["model"] for r in rows} - {prim}):
-        pairs = []
-        for (config, mass, real), models in sorted(by_cat.items()):
-            if prim not in models or other not in models:
-                continue
-            a, b = models[prim], models[other]
-            lnb, err = bayes_factor(a["logz"], a["logzerr"], b["logz"], b["logzerr"])
-            true_family = _family(next(iter(a["truth"].values()))["profile"])
-            pairs.append(
-                {
-                    "config": config,
-                    "mass": mass,
-                    "realisation": real,
-                    "ln_B": lnb,
-                    "ln_B_err": err,
-                    "true_family": true_family,
-                    "family_A": _family(a["model_main_profile"]),
-                    "family_B": _family(b["model_main_profile"]),
-                    "halos_A": a["n_model_halos"],
-                    "halos_B": b["n_model_halos"],
-                    "halos_true": len(a["truth"]),
-                }
-            )
-        if not pairs:
-            continue
-        lnb = np.array([p["ln_B"] for p in pairs])
-        kind = (
-            "sub-halo vs none"
-            if pairs[0]["halos_A"] > pairs[0]["halos_B"]
-            else "profile"
-            if pairs[0]["family_A"] != pairs[0]["family_B"]
-            else "other"
-        )
-        entry = {
-            "A": prim,
-            "B": other,
-            "kind": kind,
-            "n": len(pairs),
-            "mean_ln_B": float(lnb.mean()),
-            "fraction_favouring_A": float((lnb > 0).mean()),
-            "pairs": pairs,
-        }
-        if kind == "profile":
-            right = [evidence_is_right(p, kind) for p in pairs]
-            entry["fraction_preferring_true_profile"] = float(np.mean(right))
-            entry["by_true_family"] = {
-                fam: {
-                    "n": len(sel),
-                    "fraction_preferring_true_profile": float(np.mean(sel)),
-                    "mean_ln_B": float(
-                        np.mean([p["ln_B"] for p in pairs if p["true_family"] == fam])
-                    ),
-                }  # fmt: skip
-                for fam in sorted({p["true_family"] for p in pairs})
-                for sel in [
-                    [ok for ok, p in zip(right, pairs, strict=True) if p["true_family"] == fam]
-                ]
-            }
-        groups: dict = defaultdict(list)
-        for p in pairs:
-            groups[p["mass"] if xvar == "mass" else p["config"]].append(p["ln_B"])
-        entry["by_x"] = [
-            {
-                "x": x,
-                "mean_ln_B": float(np.mean(v)),
-                "n": len(v),
-                "detection_rate": float(np.mean(np.array(v) > DETECTION_LN_B)),
-            }
-            for x, v in sorted(groups.items())
-        ]
-        entry["detection_threshold_ln_B"] = DETECTION_LN_B
-        out[other] = entry
+        pairs = _evidence_pairs(by_cat, prim, other)
+        if pairs:
+            out[other] = _comparison_entry(pairs, prim, other, xvar)
     return out
+
+
+def _evidence_pairs(by_cat: dict, prim: str, other: str) -> list[dict]:
+    """ln B of ``prim`` over ``other`` per catalogue (config, mass, realisation) fitted by both,
+    with the true and the fitted profile families and halo counts."""
+    pairs = []
+    for (config, mass, real), models in sorted(by_cat.items()):
+        if prim not in models or other not in models:
+            continue
+        a, b = models[prim], models[other]
+        lnb, err = bayes_factor(a["logz"], a["logzerr"], b["logz"], b["logzerr"])
+        pairs.append(
+            {
+                "config": config,
+                "mass": mass,
+                "realisation": real,
+                "ln_B": lnb,
+                "ln_B_err": err,
+                "true_family": _family(next(iter(a["truth"].values()))["profile"]),
+                "family_A": _family(a["model_main_profile"]),
+                "family_B": _family(b["model_main_profile"]),
+                "halos_A": a["n_model_halos"],
+                "halos_B": b["n_model_halos"],
+                "halos_true": len(a["truth"]),
+            }
+        )
+    return pairs
+
+
+def _comparison_entry(pairs: list[dict], prim: str, other: str, xvar: str) -> dict:
+    """The summary of one comparison's ``pairs`` (see :func:`_profile_comparison`)."""
+    lnb = np.array([p["ln_B"] for p in pairs])
+    kind = (
+        "sub-halo vs none"
+        if pairs[0]["halos_A"] > pairs[0]["halos_B"]
+        else "profile"
+        if pairs[0]["family_A"] != pairs[0]["family_B"]
+        else "other"
+    )
+    entry = {
+        "A": prim,
+        "B": other,
+        "kind": kind,
+        "n": len(pairs),
+        "mean_ln_B": float(lnb.mean()),
+        "fraction_favouring_A": float((lnb > 0).mean()),
+        "pairs": pairs,
+    }
+    if kind == "profile":
+        right = [evidence_is_right(p, kind) for p in pairs]
+        entry["fraction_preferring_true_profile"] = float(np.mean(right))
+        entry["by_true_family"] = {
+            fam: {
+                "n": len(sel),
+                "fraction_preferring_true_profile": float(np.mean(sel)),
+                "mean_ln_B": float(np.mean([p["ln_B"] for p in pairs if p["true_family"] == fam])),
+            }
+            for fam in sorted({p["true_family"] for p in pairs})
+            for sel in [[ok for ok, p in zip(right, pairs, strict=True) if p["true_family"] == fam]]
+        }
+    groups: dict = defaultdict(list)
+    for p in pairs:
+        groups[p["mass"] if xvar == "mass" else p["config"]].append(p["ln_B"])
+    entry["by_x"] = [
+        {
+            "x": x,
+            "mean_ln_B": float(np.mean(v)),
+            "n": len(v),
+            "detection_rate": float(np.mean(np.array(v) > DETECTION_LN_B)),
+        }
+        for x, v in sorted(groups.items())
+    ]
+    entry["detection_threshold_ln_B"] = DETECTION_LN_B
+    return entry
 
 
 def _forecast(rows, halos, xvar) -> dict:

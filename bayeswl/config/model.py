@@ -325,6 +325,46 @@ def parse_model_halo(name: str, spec: Any, *, source: str) -> ModelHalo:
     return ModelHalo(name=name, profile=profile.name, priors=priors, concentration_rule=rule)
 
 
+def _statements(raw, known: set[str], source: str) -> tuple[Statement, ...]:
+    """The model's ``statements`` (e.g. ``main.m200 > sub1.m200``), each naming parameters in
+    ``known``."""
+    if not isinstance(raw, list):
+        raise BayeswlInputError("expected a list", source=source, key="statements", value=raw)
+    statements = []
+    for i, s in enumerate(raw):
+        st = Statement.parse(s, source=source, key=f"statements[{i}]")
+        for side in (st.left, st.right):
+            if side not in known:
+                raise BayeswlInputError(
+                    "unknown parameter in statement",
+                    source=source,
+                    key=f"statements[{i}]",
+                    value=side,
+                )
+        statements.append(st)
+    return tuple(statements)
+
+
+def _likelihood(raw, z_lens: float, source: str) -> LikelihoodSpec:
+    """The ``likelihood`` block, with the checks that need the rest of the model: a population
+    n(z) where one is needed, and a single source redshift behind the lens."""
+    likelihood = pydantic_validate(LikelihoodSpec, raw, source=source, prefix="likelihood")
+    if likelihood.z_source == "population" and likelihood.n_z is None:
+        raise BayeswlInputError(
+            "z_source: population needs the population: likelihood.n_z: {kind: smail, z_med: ...}",
+            source=source,
+            key="likelihood.n_z",
+        )
+    if not isinstance(likelihood.z_source, str) and not float(likelihood.z_source) > z_lens:
+        raise BayeswlInputError(
+            f"sources must lie behind the lens (z_lens = {z_lens:g})",
+            source=source,
+            key="likelihood.z_source",
+            value=likelihood.z_source,
+        )
+    return likelihood
+
+
 def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> ModelConfig:
     """Validate a model mapping (see ``models/nfw_main_sub.yaml``)."""
     data = require_mapping(data, source=source, key="")
@@ -348,23 +388,7 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
         raise BayeswlInputError("a model needs at least one halo", source=source, key="halos")
     halos = tuple(parse_model_halo(n, s, source=source) for n, s in halos_raw.items())
     known = {f"{h.name}.{p}" for h in halos for p in get_profile(h.profile).params}
-    raw_statements = data.get("statements") or []
-    if not isinstance(raw_statements, list):
-        raise BayeswlInputError(
-            "expected a list", source=source, key="statements", value=raw_statements
-        )
-    statements = []
-    for i, s in enumerate(raw_statements):
-        st = Statement.parse(s, source=source, key=f"statements[{i}]")
-        for side in (st.left, st.right):
-            if side not in known:
-                raise BayeswlInputError(
-                    "unknown parameter in statement",
-                    source=source,
-                    key=f"statements[{i}]",
-                    value=side,
-                )
-        statements.append(st)
+    statements = _statements(data.get("statements") or [], known, source)
     z_lens = to_value(data.get("z_lens", 0.6), "", key="z_lens", source=source)
     if not 0 < z_lens < 10:
         raise BayeswlInputError("must lie in (0, 10)", source=source, key="z_lens", value=z_lens)
@@ -372,27 +396,12 @@ def model_from_dict(data: dict, *, source: str = "<model>", text: str = "") -> M
         make_cosmology(data.get("cosmology"))
     except BayeswlInputError as exc:
         raise BayeswlInputError(str(exc), source=source) from None
-    likelihood = pydantic_validate(
-        LikelihoodSpec, data.get("likelihood"), source=source, prefix="likelihood"
-    )
+    likelihood = _likelihood(data.get("likelihood"), z_lens, source)
     sampler = pydantic_validate(SamplerSpec, data.get("sampler"), source=source, prefix="sampler")
-    if likelihood.z_source == "population" and likelihood.n_z is None:
-        raise BayeswlInputError(
-            "z_source: population needs the population: likelihood.n_z: {kind: smail, z_med: ...}",
-            source=source,
-            key="likelihood.n_z",
-        )
-    if not isinstance(likelihood.z_source, str) and not float(likelihood.z_source) > z_lens:
-        raise BayeswlInputError(
-            f"sources must lie behind the lens (z_lens = {z_lens:g})",
-            source=source,
-            key="likelihood.z_source",
-            value=likelihood.z_source,
-        )
     return ModelConfig(
         name=str(data.get("name", Path(source).stem)),
         halos=halos,
-        statements=tuple(statements),
+        statements=statements,
         likelihood=likelihood,
         sampler=sampler,
         z_lens=z_lens,

@@ -21,6 +21,7 @@ from ..batch.store import RunStore
 from ..batch.tasks import execute_observed
 from ..errors import BayeswlInputError
 from ..fit import catalogue_data_sha256
+from ..report.bulleticity import write_bulleticity_report
 from ..results import load_result
 from .clusters import Cluster, load_clusters
 
@@ -109,77 +110,5 @@ def run_bulleticity(
         "subhalos": rows,
         "stack": {e: stack(rows, estimator=e) for e in ("ml", "mean")} if rows else {},
     }
-    write_report(result, out / "report")
+    write_bulleticity_report(result, out / "report")
     return result
-
-
-def write_report(result: dict, out: Path) -> dict[str, Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bulleticity.json").write_text(json.dumps(result, indent=1))
-    rows = result["subhalos"]
-    lines = [
-        "# Bulleticity",
-        "",
-        f"{result['fits']['done']}/{result['fits']['total']} clusters fitted, "
-        f"{len(rows)} sub-halos. b = x_gas − x_DM about the cluster centre (b_r > 0: gas "
-        "farther out than the dark matter); errors: posterior σ ⊕ 0.7″ cosmic shear.",
-        "",
-    ]
-    for est, s in result["stack"].items():
-        r, t = s["b_r"], s["b_t"]
-        kpc = s["kpc_per_arcsec_mean"]
-        lines += [
-            f"**{est.upper()}**: ⟨b_r⟩ = {r['weighted']:+.2f} ± {r['weighted_err']:.2f}″ "
-            f"({r['weighted'] * kpc:+.1f} ± {r['weighted_err'] * kpc:.1f} kpc, "
-            f"{r['significance']:.1f}σ); ⟨b_t⟩ = {t['weighted']:+.2f} ± "
-            f"{t['weighted_err']:.2f}″ ({t['significance']:+.1f}σ, the systematics check); "
-            f"plain means {r['plain']:+.2f} ± {r['plain_err']:.2f}″ and "
-            f"{t['plain']:+.2f} ± {t['plain_err']:.2f}″.",
-            "",
-        ]
-    lines += [
-        "| cluster | halo | distance [″] | b_r ML [″] | b_t ML [″] | σ(b_r) [″] | b_r ML [kpc] |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    lines += [
-        f"| {r['cluster']} | {r['halo']} | {r['distance_arcsec']:.1f} | "
-        f"{r['ml']['b_r']:+.2f} | {r['ml']['b_t']:+.2f} | {r['sigma_b_r']:.2f} | "
-        f"{r['ml']['b_r_kpc']:+.1f} |"
-        for r in rows
-    ]
-    lines += ["", "![b_r and b_t of every sub-halo](bulleticity.png)", ""]
-    (out / "bulleticity.md").write_text("\n".join(lines))
-    fig, ax = plt.subplots(figsize=(6, 4))
-    if rows:
-        for j, comp in enumerate(("b_r", "b_t")):
-            y = [r["ml"][comp] for r in rows]
-            e = [r[f"sigma_{comp}"] for r in rows]
-            ax.errorbar(
-                range(len(rows)),
-                y,
-                yerr=e,
-                fmt="os"[j],
-                ms=3,
-                capsize=2,
-                color=f"C{j}",
-                alpha=0.7,
-                label=comp,
-            )
-            s = result["stack"]["ml"][comp]
-            ax.axhspan(
-                s["weighted"] - s["weighted_err"],
-                s["weighted"] + s["weighted_err"],
-                color=f"C{j}",
-                alpha=0.2,
-            )
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set(xlabel="sub-halo", ylabel="b = gas − DM [arcsec]")
-    ax.legend()
-    fig.savefig(out / "bulleticity.png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    return {"md": out / "bulleticity.md", "json": out / "bulleticity.json"}

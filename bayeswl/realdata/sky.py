@@ -134,33 +134,16 @@ def read_sky_catalogue(
     """
     src = str(path)
     raw, needed, cols = _mapped_columns(path, columns)
-
-    def value(name):  # a calibration column, or one number, or absent
-        v = getattr(columns, name)
-        return cols[name] if isinstance(v, str) else v
-
     weights = cols.get("weight")
-    raw_e = cols["e1"] + 1j * cols["e2"]
     with np.errstate(invalid="ignore"):  # NaN rows are counted below, not warned about
-        try:
-            e, response, calibration = calibrate_shapes(
-                raw_e, weights=weights, **{k: value(k) for k in CALIBRATION_KEYS}
-            )
-        except BayeswlInputError as exc:
-            raise BayeswlInputError(exc.message, source=src, key=exc.key,
-                                    value=exc.value) from None  # fmt: skip
-        # |e| < 1 in the catalogue's own convention: an ε of 1.3 would become a χ of 0.97
-        e_ok = np.abs(e) < 1.0
-        e = e.real + 1j * columns.e2_sign * e.imag
-        if columns.ellipticity == "epsilon":
-            e = epsilon_to_chi(e)
+        e, response, calibration, e_ok = _calibrated_chi(cols, columns, src)
         x, y = sky_to_tangent(cols["ra"], cols["dec"], centre)
         out = Table({"x": x, "y": y, "e1": e.real, "e2": e.imag})
         if "sigma_e" in cols:
             out["sigma_e"] = cols["sigma_e"] / response
         if weights is not None:
-            usable = weights > 0
-            out["sigma_total"] = np.where(usable, 1.0 / np.sqrt(np.where(usable, weights, 1.0)),
+            positive = weights > 0
+            out["sigma_total"] = np.where(positive, 1.0 / np.sqrt(np.where(positive, weights, 1.0)),
                                           np.nan) / response  # fmt: skip
         bad_z = np.zeros(len(out), bool)
         if "z" in cols:
@@ -169,17 +152,7 @@ def read_sky_catalogue(
             out["z"] = np.where(bad_z, np.nan, z)  # left out only by a fit that uses z
         if "member" in needed:
             out["member"] = _member_flags(raw[needed["member"]], source=src, key=needed["member"])
-        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(raw_e.real) & np.isfinite(raw_e.imag)
-        if "sigma_e" in cols:
-            finite &= np.isfinite(cols["sigma_e"])
-        weight_ok = np.ones(len(out), bool)
-        if weights is not None:
-            finite &= np.isfinite(weights)
-            weight_ok = ~(weights <= 0)  # a zero weight is unusable
-        inside = np.ones(len(out), bool)
-        if field_size is not None:
-            inside = (np.abs(out["x"]) <= field_size / 2) & (np.abs(out["y"]) <= field_size / 2)
-    usable = {"non_finite": finite, "weight_le_0": weight_ok, "e_ge_1": e_ok, "outside": inside}
+        usable = _row_checks(cols, x, y, e_ok, field_size)
     keep, causes = _usable_rows(usable, src, columns.ellipticity)
     n_bad_z = int((keep & bad_z).sum())
     if n_bad_z:
@@ -205,6 +178,52 @@ def read_sky_catalogue(
     if len(out) == 0:
         raise BayeswlInputError("no usable galaxies left after cleaning", source=src)
     return out
+
+
+def _calibrated_chi(
+    cols: dict, columns: ColumnMap, src: str
+) -> tuple[np.ndarray, float, dict[str, float], np.ndarray]:
+    """The catalogue's shapes calibrated (c, m, R) and in χ with bayeswl's e2 sign; the mean
+    response; the calibration summary; and |e| < 1 in the catalogue's own convention."""
+
+    def value(name):  # a calibration column, or one number, or absent
+        v = getattr(columns, name)
+        return cols[name] if isinstance(v, str) else v
+
+    try:
+        e, response, calibration = calibrate_shapes(
+            cols["e1"] + 1j * cols["e2"],
+            weights=cols.get("weight"),
+            **{k: value(k) for k in CALIBRATION_KEYS},
+        )
+    except BayeswlInputError as exc:
+        raise BayeswlInputError(exc.message, source=src, key=exc.key, value=exc.value) from None
+    # |e| < 1 in the catalogue's own convention: an ε of 1.3 would become a χ of 0.97
+    e_ok = np.abs(e) < 1.0
+    e = e.real + 1j * columns.e2_sign * e.imag
+    if columns.ellipticity == "epsilon":
+        e = epsilon_to_chi(e)
+    return e, response, calibration, e_ok
+
+
+def _row_checks(
+    cols: dict, x: np.ndarray, y: np.ndarray, e_ok: np.ndarray, field_size: float | None
+) -> dict[str, np.ndarray]:
+    """Per cause of a drop, in the order they are counted, True where a row passes: finite
+    position, shape, σ and weight; a weight > 0; ``e_ok`` (|e| < 1); inside the square of side
+    ``field_size`` [arcsec] about the centre."""
+    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(cols["e1"]) & np.isfinite(cols["e2"])
+    if "sigma_e" in cols:
+        finite &= np.isfinite(cols["sigma_e"])
+    weight_ok = np.ones(len(x), bool)
+    weights = cols.get("weight")
+    if weights is not None:
+        finite &= np.isfinite(weights)
+        weight_ok = ~(weights <= 0)  # a zero weight is unusable
+    inside = np.ones(len(x), bool)
+    if field_size is not None:
+        inside = (np.abs(x) <= field_size / 2) & (np.abs(y) <= field_size / 2)
+    return {"non_finite": finite, "weight_le_0": weight_ok, "e_ge_1": e_ok, "outside": inside}
 
 
 def _mapped_columns(path, columns: ColumnMap) -> tuple[Table, dict, dict]:

@@ -355,6 +355,52 @@ def credible_levels(density: np.ndarray, probabilities=CORNER_LEVELS) -> list[fl
     return [float(flat[min(np.searchsorted(cum, p), flat.size - 1)]) for p in probabilities]
 
 
+def _corner_range(d: np.ndarray, w: np.ndarray, t: float) -> tuple[float, float]:
+    """A corner panel's axis range: the central 99.6% of the weighted samples, widened to keep
+    the truth (where known) in view, however far out."""
+    from ..estimators import weighted_quantile
+
+    lo, hi = weighted_quantile(d, w, [0.002, 0.998])
+    if np.isfinite(t):
+        pad = 0.05 * (max(hi, t) - min(lo, t))
+        lo, hi = min(lo, t - pad), max(hi, t + pad)
+    return float(lo), float(hi)
+
+
+def _corner_marginal(ax, d: np.ndarray, w: np.ndarray, bins: int, rng, t: float) -> None:
+    """A diagonal panel: the weighted histogram, its 16/50/84% quantiles dashed, the truth."""
+    from ..estimators import weighted_quantile
+
+    ax.hist(d, bins=bins, range=rng, weights=w, histtype="step", color="k")
+    for q in weighted_quantile(d, w, [0.16, 0.5, 0.84]):
+        ax.axvline(q, color="0.4", ls="--", lw=0.8)
+    ax.set_yticks([])
+    if np.isfinite(t):
+        ax.axvline(t, color="C3", lw=1)
+
+
+def _corner_pair(ax, data, w: np.ndarray, bins: int, ranges, truth) -> None:
+    """A panel below the diagonal: the 68% and 95% highest-density regions of the pair
+    ``data`` = (horizontal, vertical), its 2-D histogram smoothed by one bin; the truth."""
+    from scipy.ndimage import gaussian_filter
+
+    (dx, dy), (tx, ty) = data, truth
+    h, xe, ye = np.histogram2d(dx, dy, bins=bins, weights=w, range=list(ranges))
+    h = gaussian_filter(h, 1.0)
+    levels = sorted(set(credible_levels(h)))
+    if len(levels) == 2 and levels[0] < levels[1] < h.max():
+        xc, yc = 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1])
+        ax.contourf(xc, yc, h.T, levels=[*levels, h.max()], colors=["C0"], alpha=0.25)
+        ax.contour(xc, yc, h.T, levels=levels, colors=["C0"], linewidths=[0.8, 1.2])
+    if np.isfinite(tx):
+        ax.axvline(tx, color="C3", lw=1)
+    if np.isfinite(ty):
+        ax.axhline(ty, color="C3", lw=1)
+    if np.isfinite(tx) and np.isfinite(ty):
+        ax.plot(tx, ty, "s", color="C3", ms=3)
+    ax.set_ylim(ranges[1])
+
+
 def corner_figure(
     res, out: Path, *, var_names: list[str] | None = None, bins: int | None = None
 ) -> Path:
@@ -364,10 +410,6 @@ def corner_figure(
 
     ``bins`` per axis (default: √ESS / 2 of the weights, 12 to 40, so contours of a few hundred
     effective samples stay whole instead of breaking into speckles)."""
-    from scipy.ndimage import gaussian_filter
-
-    from ..estimators import weighted_quantile
-
     names = var_names or list(res.param_names)
     idx = [res.param_names.index(n) for n in names]
     w = res.weights()
@@ -377,13 +419,7 @@ def corner_figure(
     scales = [display_scale(n) for n in names]
     data = [res.samples["params"][:, j] / scales[k][0] for k, j in enumerate(idx)]
     truth = [res.truth[j] / scales[k][0] for k, j in enumerate(idx)]
-    ranges = []
-    for d, t in zip(data, truth, strict=True):
-        lo, hi = weighted_quantile(d, w, [0.002, 0.998])
-        if np.isfinite(t):  # keep the truth in view, however far out
-            pad = 0.05 * (max(hi, t) - min(lo, t))
-            lo, hi = min(lo, t - pad), max(hi, t + pad)
-        ranges.append((float(lo), float(hi)))
+    ranges = [_corner_range(d, w, t) for d, t in zip(data, truth, strict=True)]
     n = len(names)
     fig, axes = plt.subplots(n, n, figsize=(1.9 * n + 1, 1.9 * n + 1), squeeze=False)
     for i in range(n):
@@ -393,30 +429,10 @@ def corner_figure(
                 ax.axis("off")
                 continue
             if i == k:
-                ax.hist(data[i], bins=bins, range=ranges[i], weights=w, histtype="step",
-                        color="k")  # fmt: skip
-                for q in weighted_quantile(data[i], w, [0.16, 0.5, 0.84]):
-                    ax.axvline(q, color="0.4", ls="--", lw=0.8)
-                ax.set_yticks([])
+                _corner_marginal(ax, data[i], w, bins, ranges[i], truth[i])
             else:
-                h, xe, ye = np.histogram2d(data[k], data[i], bins=bins, weights=w,
-                                           range=[ranges[k], ranges[i]])  # fmt: skip
-                h = gaussian_filter(h, 1.0)
-                levels = sorted(set(credible_levels(h)))
-                if len(levels) == 2 and levels[0] < levels[1] < h.max():
-                    xc, yc = 0.5 * (xe[1:] + xe[:-1]), 0.5 * (ye[1:] + ye[:-1])
-                    ax.contourf(xc, yc, h.T, levels=[*levels, h.max()], colors=["C0"],
-                                alpha=0.25)  # fmt: skip
-                    ax.contour(xc, yc, h.T, levels=levels, colors=["C0"], linewidths=[0.8, 1.2])
-                if np.isfinite(truth[k]):
-                    ax.axvline(truth[k], color="C3", lw=1)
-                if np.isfinite(truth[i]):
-                    ax.axhline(truth[i], color="C3", lw=1)
-                if np.isfinite(truth[k]) and np.isfinite(truth[i]):
-                    ax.plot(truth[k], truth[i], "s", color="C3", ms=3)
-                ax.set_ylim(ranges[i])
-            if i == k and np.isfinite(truth[i]):
-                ax.axvline(truth[i], color="C3", lw=1)
+                _corner_pair(ax, (data[k], data[i]), w, bins, (ranges[k], ranges[i]),
+                             (truth[k], truth[i]))  # fmt: skip
             ax.set_xlim(ranges[k])
             ax.tick_params(labelsize=6)
             if i == n - 1:
@@ -489,4 +505,23 @@ def rank_histogram_figure(sbc: dict, out: Path) -> Path:
     for ax in axes.ravel()[len(params) :]:
         ax.axis("off")
     fig.supxlabel("posterior CDF at the truth (PIT)", fontsize=8)
+    return _save(fig, out)
+
+
+def bulleticity_figure(rows: list[dict], ml_stack: dict, out: Path) -> Path:
+    """b_r and b_t [arcsec] (ML) of every sub-halo with their errors, and the stacked
+    inverse-variance means' 1σ bands (``ml_stack``: :func:`bayeswl.analysis.bulleticity.stack`)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for j, comp in enumerate(("b_r", "b_t") if rows else ()):
+        y = [r["ml"][comp] for r in rows]
+        e = [r[f"sigma_{comp}"] for r in rows]
+        ax.errorbar(range(len(rows)), y, yerr=e, fmt="os"[j], ms=3, capsize=2, color=f"C{j}",
+                    alpha=0.7, label=comp)  # fmt: skip
+        s = ml_stack[comp]
+        ax.axhspan(s["weighted"] - s["weighted_err"], s["weighted"] + s["weighted_err"],
+                   color=f"C{j}", alpha=0.2)  # fmt: skip
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set(xlabel="sub-halo", ylabel="b = gas − DM [arcsec]")
+    if rows:
+        ax.legend()
     return _save(fig, out)

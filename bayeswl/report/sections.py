@@ -170,6 +170,26 @@ def _delta_section(a, report, figs, summ) -> list[tuple]:
             "one δ.",
         )
     )
+    b += _disagreement_warning(a)
+    for h in a["halos"]:
+        b += _delta_tables(a, h)
+    b.append(
+        (
+            "img",
+            (
+                "delta_ml.png",
+                "δ against mass (or configuration), as the paper's Figs 3-9; small markers: "
+                "each configuration; dashed: the constant-bias fit and its 1σ band.",
+            ),
+        )
+    )
+    b.append(("img", ("delta_mean.png", "The same with the posterior-mean estimator.")))
+    return b
+
+
+def _disagreement_warning(a) -> list[tuple]:
+    """A warning paragraph where configurations disagree beyond 3σ in δ (none otherwise)."""
+    b: list[tuple] = []
     dis = a.get("disagreeing_configurations") or []
     if dis:
         parts = []
@@ -184,52 +204,46 @@ def _delta_section(a, report, figs, summ) -> list[tuple]:
                 "hides a configuration-dependent bias: " + "; ".join(parts) + ".",
             )
         )
-    for h in a["halos"]:
-        rad, tan = a["delta"][h]["ml"]["radial"], a["delta"][h]["ml"]["tangential"]
-        rows = [
-            [_xlabel(a, p["x"]), c, v["n"], _pm(v["mean"], v["err"]),
-             _pm(t["per_config"][c]["mean"], t["per_config"][c]["err"])]
-            for p, t in zip(rad, tan, strict=True)
-            for c, v in p["per_config"].items()
-        ]  # fmt: skip
-        b.append(
-            (
-                "table",
-                (
-                    f"{h}: per configuration [arcsec]",
-                    [_xhead(a), "configuration", "n", "radial", "tangential"],
-                    rows,
-                ),
-            )
-        )
-        rows = [
-            [_xlabel(a, p["x"]), p["n"], _pm(p["plain"], p["plain_err"]),
-             _pm(p["weighted"], p["weighted_err"]), _pm(t["weighted"], t["weighted_err"]),
-             p["weighting"], f"{_p(p['agreement_p'])} / {_p(t['agreement_p'])}"]
-            for p, t in zip(rad, tan, strict=True)
-        ]  # fmt: skip
-        b.append(
-            (
-                "table",
-                (
-                    f"{h}: combined over configurations [arcsec]",
-                    [_xhead(a), "n", "radial (plain)", "radial (combined)",
-                     "tangential (combined)", "weighting", "agree p (rad / tan)"],
-                    rows,
-                ),
-            )
-        )  # fmt: skip
+    return b
+
+
+def _delta_tables(a, h: str) -> list[tuple]:
+    """Halo ``h``'s δ tables: per configuration, then combined over configurations."""
+    b: list[tuple] = []
+    rad, tan = a["delta"][h]["ml"]["radial"], a["delta"][h]["ml"]["tangential"]
+    rows = [
+        [_xlabel(a, p["x"]), c, v["n"], _pm(v["mean"], v["err"]),
+         _pm(t["per_config"][c]["mean"], t["per_config"][c]["err"])]
+        for p, t in zip(rad, tan, strict=True)
+        for c, v in p["per_config"].items()
+    ]  # fmt: skip
     b.append(
         (
-            "img",
+            "table",
             (
-                "delta_ml.png",
-                "δ against mass (or configuration), as the paper's Figs 3-9; small markers: "
-                "each configuration; dashed: the constant-bias fit and its 1σ band.",
+                f"{h}: per configuration [arcsec]",
+                [_xhead(a), "configuration", "n", "radial", "tangential"],
+                rows,
             ),
         )
     )
-    b.append(("img", ("delta_mean.png", "The same with the posterior-mean estimator.")))
+    rows = [
+        [_xlabel(a, p["x"]), p["n"], _pm(p["plain"], p["plain_err"]),
+         _pm(p["weighted"], p["weighted_err"]), _pm(t["weighted"], t["weighted_err"]),
+         p["weighting"], f"{_p(p['agreement_p'])} / {_p(t['agreement_p'])}"]
+        for p, t in zip(rad, tan, strict=True)
+    ]  # fmt: skip
+    b.append(
+        (
+            "table",
+            (
+                f"{h}: combined over configurations [arcsec]",
+                [_xhead(a), "n", "radial (plain)", "radial (combined)",
+                 "tangential (combined)", "weighting", "agree p (rad / tan)"],
+                rows,
+            ),
+        )
+    )  # fmt: skip
     return b
 
 

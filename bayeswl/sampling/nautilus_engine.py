@@ -67,8 +67,27 @@ def run_nautilus(
     resumed = resume and checkpoint_file is not None and Path(checkpoint_file).exists()
     if checkpoint_file is not None and not resumed:
         Path(checkpoint_file).unlink(missing_ok=True)
+    sampler = _new_sampler(cube_loglike, ndim, spec, checkpoint_file, resumed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sampler.run(
+            f_live=spec.f_live,
+            n_eff=spec.n_eff,
+            discard_exploration=True,
+            verbose=bool(progress),
+        )
+    run = _nested_run(sampler, prior_transform, spec, time.process_time() - t0)
+    if resumed:
+        run.settings["resumed"] = True
+    return run
+
+
+def _new_sampler(
+    cube_loglike, ndim: int, spec: SamplerSpec, checkpoint_file: str | Path | None, resumed: bool
+) -> nautilus.Sampler:
+    """A nautilus sampler on the unit cube, continuing ``checkpoint_file`` when ``resumed``."""
     try:
-        sampler = nautilus.Sampler(
+        return nautilus.Sampler(
             _identity,
             cube_loglike,
             n_dim=ndim,
@@ -89,14 +108,12 @@ def run_nautilus(
             "while being written: rerun without --resume",
             source=str(checkpoint_file),
         ) from None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        sampler.run(
-            f_live=spec.f_live,
-            n_eff=spec.n_eff,
-            discard_exploration=True,
-            verbose=bool(progress),
-        )
+
+
+def _nested_run(
+    sampler: nautilus.Sampler, prior_transform, spec: SamplerSpec, runtime_s: float
+) -> NestedRun:
+    """The finished sampler's posterior as a :class:`NestedRun` (see the module docstring)."""
     u, log_w, logl = (np.asarray(a, dtype=float) for a in sampler.posterior())
     logz = float(sampler.log_z)
     logwt = log_w + logz  # nautilus normalises log_w, so logsumexp(logwt) = ln Z
@@ -115,11 +132,9 @@ def run_nautilus(
         information=information,
         ncall=int(sampler.n_like),
         niter=int(u.shape[0]),
-        runtime_s=time.process_time() - t0,
+        runtime_s=runtime_s,
         method="nautilus",
         settings=spec.model_dump(),
     )
     run.engine = f"nautilus {nautilus.__version__}"
-    if resumed:
-        run.settings["resumed"] = True
     return run
