@@ -11,7 +11,6 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..batch.store import split_task_key
 from ..estimators import ESTIMATORS
@@ -105,16 +104,14 @@ def polish_summary(rows: list[dict], listed: int = 10) -> dict:
 
 def primary_model(rows: list[dict], store_root: Path) -> str:
     """The first model of the run file (the one whose positions are studied)."""
+    from ..batch.store import RunStore
+
     models = sorted({r["model"] for r in rows})
-    try:
-        man = yaml.safe_load((store_root / "run.yaml").read_text())
-        listed = yaml.safe_load(man["run_yaml"]).get("models") or []
-        for m in listed:
-            stem = Path(m).stem
-            if stem in models:
-                return stem
-    except (OSError, KeyError, TypeError, yaml.YAMLError):
-        pass
+    listed = RunStore(store_root).run_config().get("models") or []
+    for m in listed if isinstance(listed, list) else []:
+        stem = Path(str(m)).stem
+        if stem in models:
+            return stem
     return max(
         models,
         key=lambda m: (max(r["n_model_halos"] for r in rows if r["model"] == m), -models.index(m)),

@@ -140,6 +140,22 @@ class RunStore:
     def catalogue_path(self, catalogue_key: str) -> Path:
         return self.root / "catalogues" / f"{checked_key(catalogue_key, self.root)}.h5"
 
+    def run_text(self) -> str:
+        """The run file's text as the manifest stores it ("" when there is none yet)."""
+        try:
+            man = yaml.safe_load((self.root / MANIFEST).read_text()) or {}
+        except (OSError, yaml.YAMLError, UnicodeDecodeError):
+            return ""
+        return str(man.get("run_yaml", "") or "") if isinstance(man, dict) else ""
+
+    def run_config(self) -> dict:
+        """The run file's mapping, from the manifest's copy of its text ({} when unreadable)."""
+        try:
+            cfg = yaml.safe_load(self.run_text() or "{}")
+        except yaml.YAMLError:
+            return {}
+        return cfg if isinstance(cfg, dict) else {}
+
     # -- lifecycle -----------------------------------------------------------------------------
     def open(
         self, run_text: str, source: str, *, inputs: dict | None = None, restart: bool = False

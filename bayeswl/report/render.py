@@ -8,8 +8,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import yaml
-
 from .. import __version__
 from ..analysis.study_dataset import study_dataset, write_study
 from ..analysis.study_numbers import DETECTION_LN_B, analyse, collect
@@ -31,9 +29,7 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     rows = collect(store)
     if not rows:
         raise BayeswlInputError("no finished task to report on yet", source=str(run_dir))
-    man = yaml.safe_load((run_dir / "run.yaml").read_text()) or {}
-    run_cfg_text = man.get("run_yaml", "") or ""
-    dataset = study_dataset(rows, run_yaml=run_cfg_text)
+    dataset = study_dataset(rows, run_yaml=store.run_text())
     a = analyse(rows, run_dir, dataset=dataset)
     status = store.status()
     out.mkdir(parents=True, exist_ok=True)
@@ -62,7 +58,7 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     summ = arviz_summaries(first_res)
     per_model = [load_result(store.result_path(next(r for r in rows if r["model"] == m)["key"]))
                  for m in a["models"]]  # fmt: skip
-    run_cfg = yaml.safe_load(run_cfg_text or "{}") or {}
+    run_cfg = store.run_config()
     n_real = sorted({n for n in a["realisations_per_cell"].values()})
     study = [
         ("run", f"{run_cfg.get('name', run_dir.name)}, run seed {run_cfg.get('seed')}"),
