@@ -12,6 +12,7 @@
     .venv/bin/python benchmarks/sbc_diagnostics.py refit RUN DIR --sampler '{walks: 100}'
         [--every 10] [--realisations N]
     .venv/bin/python benchmarks/sbc_diagnostics.py split DIR --by std:main.x [--bins 5]
+    .venv/bin/python benchmarks/sbc_diagnostics.py null DIR [--sims 2000]
 
 ``conditional`` is sampler-free: for each realisation of a calibration run file (truths drawn
 from the model's prior) it computes the posterior of one parameter with every other parameter at
@@ -28,6 +29,12 @@ every parameter in quantile bins of a statistic of the data, ``std:P`` (P's post
 ``mean:P`` (its posterior mean), by :func:`bayeswl.analysis.calibration.split_by_statistic`.
 Calibrated posteriors cover their truths in every bin of any such statistic; a shortfall
 confined to one bin locates it, one spread evenly over the bins is global.
+
+``null`` reads a calibration run's results only: how often posteriors that *are* calibrated,
+in a run of this size with these parameters' dependence, fail the coverage criteria of
+:func:`bayeswl.analysis.calibration.sbc_verdict` by chance, and how unusual the run's own
+count of coverages beyond −2σ and its parameter-mean 95% pull are under that null
+(:func:`bayeswl.analysis.calibration.null_rates`).
 
 ``wilks`` is sampler-free too: for each realisation it maximises ln L locally from the truth,
 within the prior's support (Nelder–Mead in parameters scaled by 1″, 10% of the mass, 0.5 in
@@ -113,6 +120,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fit_settings import stretch_mcmc, unit_cube_logp  # noqa: E402
 
 from bayeswl.analysis.calibration import (  # noqa: E402
+    null_rates,
     pit,
     position_variance_ratios,
     prior_control,
@@ -748,6 +756,27 @@ def split(out_dir: str, by: str, bins: int) -> None:
         print(head + "  ".join(f"{c:>17s}" for c in cells))
 
 
+def null(out_dir: str, sims: int) -> None:
+    store = RunStore(Path(out_dir))
+    results = [load_result(store.result_path(k)) for k in sorted(store.done_keys())]
+    pits = np.array([pit(r.samples["params"], r.weights(), r.truth) for r in results])
+    r = null_rates(pits, sims=sims, seed=20261224)
+    print(f"== {out_dir}: {r['fits']} fits, {r['parameters']} parameters; {sims} calibrated "
+          "runs of that size drawn with the run's own PIT correlation")  # fmt: skip
+    print(f"  chance a calibrated run fails: a coverage beyond 2σ "
+          f"{r['p_fail_every_coverage']:.3f}"
+          f", a parameter-mean coverage {r['p_fail_mean_coverage']:.3f}, either "
+          f"{r['p_fail_either']:.3f}")  # fmt: skip
+    print(
+        f"  coverages beyond −2σ: {r['observed_below']} in this run, {r['expected_below']:.2f} "
+        f"expected; as many or more in {r['p_as_many_below']:.3f} of calibrated runs"
+    )
+    print(
+        f"  parameter-mean 95% pull {r['observed_mean_95_pull']:+.2f}: as low or lower in "
+        f"{r['p_mean_95_as_low']:.3f} of calibrated runs"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -795,6 +824,9 @@ def main() -> None:
     sp.add_argument("dir")
     sp.add_argument("--by", required=True, help="std:P or mean:P, P a parameter")
     sp.add_argument("--bins", type=int, default=5)
+    nu = sub.add_parser("null")
+    nu.add_argument("dir")
+    nu.add_argument("--sims", type=int, default=2000)
     w = sub.add_parser("wilks")
     w.add_argument("run")
     w.add_argument("--realisations", type=int)
@@ -818,6 +850,8 @@ def main() -> None:
         refit(a.run, a.dir, a.sampler, a.every, a.realisations)
     elif a.cmd == "split":
         split(a.dir, a.by, a.bins)
+    elif a.cmd == "null":
+        null(a.dir, a.sims)
     elif a.cmd == "wilks":
         wilks(a.run, a.realisations, a.source_plane)
     else:

@@ -7,6 +7,7 @@ from scipy import stats
 
 from bayeswl.analysis.calibration import (
     mean_squared_z,
+    null_rates,
     prior_control,
     sbc_verdict,
     split_by_statistic,
@@ -124,3 +125,42 @@ def test_split_by_a_data_statistic_locates_a_local_narrowness():
             expected = 2 * stats.norm.cdf(1.959964 * 0.8) - 1 if narrow else 0.95
             binomial = np.sqrt(expected * (1 - expected) / row["n"])
             assert abs(c95["fraction"] - expected) < 3 * binomial
+
+
+def _exact_fail_rate(n: int) -> float:
+    """P(some coverage of one calibrated parameter at 50/68/95% lies beyond 2σ) with n fits,
+    exactly: the truth's PIT falls in the central 50%, the 50–68% band, the 68–95% band or
+    outside with probabilities 0.50, 0.18, 0.27, 0.05, a multinomial; the coverages are its
+    cumulative counts."""
+    probs = np.array([0.50, 0.18, 0.27, 0.05])
+    total = 0.0
+    for a in range(n + 1):
+        for b in range(n + 1 - a):
+            for c in range(n + 1 - a - b):
+                counts = np.array([a, b, c, n - a - b - c])
+                covered = np.cumsum(counts)[:3]
+                pulls = [(k / n - p) / np.sqrt(p * (1 - p) / n)
+                         for k, p in zip(covered, (0.50, 0.68, 0.95), strict=True)]  # fmt: skip
+                if max(abs(x) for x in pulls) > 2.0:
+                    total += stats.multinomial.pmf(counts, n, probs)
+    return total
+
+
+def test_null_rates_of_the_coverage_criterion_match_the_exact_multinomial():
+    """A calibrated parameter fails criterion (1) by chance as often as the multinomial of its
+    truths' intervals says; two identical parameters as often as one; two independent ones
+    1 − (1 − q)² as often."""
+    n = 40
+    q = _exact_fail_rate(n)
+    rng = np.random.default_rng(5)
+    one = null_rates(rng.uniform(size=(n, 1)), sims=20000, seed=1)
+    err = np.sqrt(q * (1 - q) / 20000)
+    assert abs(one["p_fail_every_coverage"] - q) < 4 * err, (one, q)
+    u = rng.uniform(size=(n, 1))
+    same = null_rates(np.hstack([u, u]), sims=20000, seed=2)
+    assert abs(same["p_fail_every_coverage"] - q) < 4 * err
+    indep = null_rates(rng.uniform(size=(4000, 2)), sims=400, seed=3)
+    # a larger run's rate: each coverage's pull is then nearly normal
+    q_big = null_rates(rng.uniform(size=(4000, 1)), sims=400, seed=4)["p_fail_every_coverage"]
+    expect = 1 - (1 - q_big) ** 2
+    assert abs(indep["p_fail_every_coverage"] - expect) < 4 * np.sqrt(2 * expect / 400)

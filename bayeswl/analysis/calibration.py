@@ -188,6 +188,72 @@ def split_by_statistic(
     return out
 
 
+def null_rates(pits: np.ndarray, *, sims: int = 2000, seed: int = 0) -> dict:
+    """How often calibrated posteriors fail the coverage criteria of :func:`sbc_verdict`, for a
+    run of this size and with its parameters' dependence.
+
+    ``pits`` (fits, D). Calibrated PITs are uniform per parameter; within a fit they are
+    dependent (a mass and its concentration). The null keeps that dependence as a Gaussian
+    copula with the correlation of the run's own normal scores Φ⁻¹(u) and draws ``sims`` runs
+    of the same size from it. Returned: the chance that some coverage at :data:`LEVELS` lies
+    beyond :data:`PULL_LIMIT` σ (criterion 1), that a parameter-mean 68% or 95% coverage does
+    (criterion 2, its error the standard error over fits that :func:`sbc_verdict` bootstraps),
+    that either does; the mean number of coverages beyond −PULL_LIMIT σ and the share of null
+    runs with at least as many as ``pits`` has (``observed_below``); and the same share for
+    the parameter-mean 95% pull (``p_mean_95_as_low``)."""
+    u = np.asarray(pits, float)
+    u = u[np.all(np.isfinite(u), axis=1)]
+    n, d = u.shape
+    z = stats.norm.ppf(np.clip(u, 0.5 / n, 1.0 - 0.5 / n))
+    corr = np.corrcoef(z, rowvar=False) if d > 1 else np.ones((1, 1))
+    chol = np.linalg.cholesky(corr + 1e-12 * np.eye(d))
+    obs = _coverage_pulls(u[None])
+    rng = np.random.default_rng(seed)
+    pulls, means = [], []
+    for start in range(0, sims, 100):
+        k = min(100, sims - start)
+        sim = stats.norm.cdf(rng.standard_normal((k, n, d)) @ chol.T)
+        pc, pm = _coverage_pulls(sim)
+        pulls.append(pc)
+        means.append(pm)
+    pc, pm = np.concatenate(pulls), np.concatenate(means)
+    fail1 = np.any(np.abs(pc) > PULL_LIMIT, axis=(1, 2))
+    fail2 = ~np.all(np.abs(pm) <= PULL_LIMIT, axis=1)  # as sbc_verdict: a NaN pull fails
+    below = np.sum(pc < -PULL_LIMIT, axis=(1, 2))
+    observed_below = int(np.sum(obs[0] < -PULL_LIMIT))
+    return {
+        "fits": n,
+        "parameters": d,
+        "sims": sims,
+        "p_fail_every_coverage": float(fail1.mean()),
+        "p_fail_mean_coverage": float(fail2.mean()),
+        "p_fail_either": float((fail1 | fail2).mean()),
+        "expected_below": float(below.mean()),
+        "observed_below": observed_below,
+        "p_as_many_below": float(np.mean(below >= observed_below)),
+        "observed_mean_95_pull": float(obs[1][0, 1]),
+        "p_mean_95_as_low": float(np.mean(pm[:, 1] <= obs[1][0, 1])),
+    }
+
+
+def _coverage_pulls(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For runs of PITs ``u`` (runs, fits, D): the binomial pull of every coverage at
+    :data:`LEVELS` (runs, levels, D), and of the parameter-mean 68% and 95% coverage (runs, 2),
+    as :func:`sbc_verdict` computes them (the mean's error: its standard error over fits)."""
+    n = u.shape[1]
+    per, mean = [], []
+    for p in LEVELS:
+        lo, hi = central_quantiles(p)
+        inside = (u >= lo) & (u <= hi)
+        per.append((inside.mean(axis=1) - p) / math.sqrt(p * (1 - p) / n))
+        if p in (0.68, 0.95):
+            per_fit = inside.mean(axis=2)  # (runs, fits)
+            err = per_fit.std(axis=1, ddof=1) / math.sqrt(n)
+            with np.errstate(divide="ignore", invalid="ignore"):  # no error: NaN, a failure
+                mean.append(np.where(err > 0, (per_fit.mean(axis=1) - p) / err, np.nan))
+    return np.stack(per, axis=1), np.stack(mean, axis=1)
+
+
 def position_variance_ratios(
     names: list[str], means: np.ndarray, sds: np.ndarray, truths: np.ndarray
 ) -> dict[str, dict]:
