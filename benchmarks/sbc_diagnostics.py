@@ -772,6 +772,10 @@ def null(out_dir: str, sims: int) -> None:
         f"expected; as many or more in {r['p_as_many_below']:.3f} of calibrated runs"
     )
     print(
+        f"  coverages beyond +2σ: {r['observed_above']} in this run, {r['expected_above']:.2f} "
+        f"expected; as many or more in {r['p_as_many_above']:.3f} of calibrated runs"
+    )
+    print(
         f"  parameter-mean 95% pull {r['observed_mean_95_pull']:+.2f}: as low or lower in "
         f"{r['p_mean_95_as_low']:.3f} of calibrated runs"
     )

@@ -199,7 +199,8 @@ def null_rates(pits: np.ndarray, *, sims: int = 2000, seed: int = 0) -> dict:
     beyond :data:`PULL_LIMIT` σ (criterion 1), that a parameter-mean 68% or 95% coverage does
     (criterion 2, its error the standard error over fits that :func:`sbc_verdict` bootstraps),
     that either does; the mean number of coverages beyond −PULL_LIMIT σ and the share of null
-    runs with at least as many as ``pits`` has (``observed_below``); and the same share for
+    runs with at least as many as ``pits`` has (``observed_below``), the same beyond
+    +PULL_LIMIT σ (over-coverage, ``observed_above``); and the share of null runs as low for
     the parameter-mean 95% pull (``p_mean_95_as_low``)."""
     u = np.asarray(pits, float)
     u = u[np.all(np.isfinite(u), axis=1)]
@@ -220,7 +221,9 @@ def null_rates(pits: np.ndarray, *, sims: int = 2000, seed: int = 0) -> dict:
     fail1 = np.any(np.abs(pc) > PULL_LIMIT, axis=(1, 2))
     fail2 = ~np.all(np.abs(pm) <= PULL_LIMIT, axis=1)  # as sbc_verdict: a NaN pull fails
     below = np.sum(pc < -PULL_LIMIT, axis=(1, 2))
+    above = np.sum(pc > PULL_LIMIT, axis=(1, 2))
     observed_below = int(np.sum(obs[0] < -PULL_LIMIT))
+    observed_above = int(np.sum(obs[0] > PULL_LIMIT))
     return {
         "fits": n,
         "parameters": d,
@@ -231,6 +234,9 @@ def null_rates(pits: np.ndarray, *, sims: int = 2000, seed: int = 0) -> dict:
         "expected_below": float(below.mean()),
         "observed_below": observed_below,
         "p_as_many_below": float(np.mean(below >= observed_below)),
+        "expected_above": float(above.mean()),
+        "observed_above": observed_above,
+        "p_as_many_above": float(np.mean(above >= observed_above)),
         "observed_mean_95_pull": float(obs[1][0, 1]),
         "p_mean_95_as_low": float(np.mean(pm[:, 1] <= obs[1][0, 1])),
     }
