@@ -2,7 +2,7 @@
 
 Each cluster is one task of the batch machinery (local pool or Dask, resumable, failures
 recorded); the driver reads and projects the catalogues, workers only fit. The report is written
-to ``DIR/report`` (``bulleticity.md``, ``bulleticity.json``, ``bulleticity.png``).
+to ``DIR/report`` (``bulleticity.md``, ``bulleticity.json``, ``bulleticity.png`` and ``.pdf``).
 """
 
 from __future__ import annotations
