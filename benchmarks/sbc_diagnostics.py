@@ -731,9 +731,14 @@ def refit(run_path: str, out_dir: str, sampler: dict, every: int, realisations: 
     )
 
 
-def split(out_dir: str, by: str, bins: int) -> None:
+def _finished_results(out_dir: str) -> list:
+    """Every finished fit of a run directory, in task-key order."""
     store = RunStore(Path(out_dir))
-    results = [load_result(store.result_path(k)) for k in sorted(store.done_keys())]
+    return [load_result(store.result_path(k)) for k in sorted(store.done_keys())]
+
+
+def split(out_dir: str, by: str, bins: int) -> None:
+    results = _finished_results(out_dir)
     names = results[0].param_names
     kind, _, param = by.partition(":")
     if kind not in ("std", "mean") or param not in names:
@@ -757,8 +762,7 @@ def split(out_dir: str, by: str, bins: int) -> None:
 
 
 def null(out_dir: str, sims: int) -> None:
-    store = RunStore(Path(out_dir))
-    results = [load_result(store.result_path(k)) for k in sorted(store.done_keys())]
+    results = _finished_results(out_dir)
     pits = np.array([pit(r.samples["params"], r.weights(), r.truth) for r in results])
     r = null_rates(pits, sims=sims, seed=20261224)
     print(f"== {out_dir}: {r['fits']} fits, {r['parameters']} parameters; {sims} calibrated "

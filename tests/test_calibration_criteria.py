@@ -9,6 +9,7 @@ from bayeswl.analysis.calibration import (
     mean_squared_z,
     null_rates,
     prior_control,
+    sbc_summary,
     sbc_verdict,
     split_by_statistic,
     variance_ratio,
@@ -164,3 +165,18 @@ def test_null_rates_of_the_coverage_criterion_match_the_exact_multinomial():
     q_big = null_rates(rng.uniform(size=(4000, 1)), sims=400, seed=4)["p_fail_every_coverage"]
     expect = 1 - (1 - q_big) ** 2
     assert abs(indep["p_fail_every_coverage"] - expect) < 4 * np.sqrt(2 * expect / 400)
+
+
+def test_null_rates_reads_a_run_as_sbc_verdict_does():
+    """The run's own numbers in null_rates (cells beyond ±2σ, the parameter-mean 95% pull) are
+    the ones sbc_summary and sbc_verdict give for the same PITs (the verdict's error of the
+    mean is a bootstrap, null_rates' the standard error it estimates)."""
+    pits, _, _, _ = _synthetic(1400, 8, 0.9, seed=11)
+    r = null_rates(pits, sims=50, seed=0)
+    pulls = [
+        sbc_summary(pits[:, j])[f"coverage_{lv}"]["pull"] for j in range(8) for lv in (50, 68, 95)
+    ]
+    assert r["observed_below"] == sum(p < -2.0 for p in pulls) > 0
+    assert r["observed_above"] == sum(p > 2.0 for p in pulls)
+    verdict = sbc_verdict({f"p{j}": pits[:, j] for j in range(8)}, {})
+    assert abs(r["observed_mean_95_pull"] / verdict["mean_coverage"]["95"]["pull"] - 1) < 0.05

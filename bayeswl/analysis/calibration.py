@@ -252,7 +252,7 @@ def _coverage_pulls(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = central_quantiles(p)
         inside = (u >= lo) & (u <= hi)
         per.append((inside.mean(axis=1) - p) / math.sqrt(p * (1 - p) / n))
-        if p in (0.68, 0.95):
+        if p in CREDIBLE_LEVELS:
             per_fit = inside.mean(axis=2)  # (runs, fits)
             err = per_fit.std(axis=1, ddof=1) / math.sqrt(n)
             with np.errstate(divide="ignore", invalid="ignore"):  # no error: NaN, a failure
@@ -293,7 +293,7 @@ def sbc_verdict(pits: dict[str, np.ndarray], ratios: dict[str, dict]) -> dict:
     u = np.column_stack([np.asarray(v, float) for v in pits.values()]) if pits else None
     if u is not None:
         u = u[np.all(np.isfinite(u), axis=1)]
-    for p in (0.68, 0.95):
+    for p in CREDIBLE_LEVELS:
         if u is None or len(u) < 2:
             continue
         lo_q, hi_q = central_quantiles(p)

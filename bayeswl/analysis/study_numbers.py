@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch.store import split_task_key
+from ..batch.store import RunStore, split_task_key
 from ..estimators import ESTIMATORS
 from ..profiles import get_profile
 from ..results import load_result
@@ -104,8 +104,6 @@ def polish_summary(rows: list[dict], listed: int = 10) -> dict:
 
 def primary_model(rows: list[dict], store_root: Path) -> str:
     """The first model of the run file (the one whose positions are studied)."""
-    from ..batch.store import RunStore
-
     models = sorted({r["model"] for r in rows})
     listed = RunStore(store_root).run_config().get("models") or []
     for m in listed if isinstance(listed, list) else []:

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..cosmology import LensGeometry  # noqa: E402
-from ..estimators import CREDIBLE_LEVELS  # noqa: E402
+from ..estimators import CREDIBLE_LEVELS, weighted_quantile  # noqa: E402
 from ..lensing import halos_from_truth, reduced_shear, total_kappa_gamma  # noqa: E402
 from ..profiles import get_profile  # noqa: E402
 
@@ -257,7 +257,6 @@ def estimator_figure(analysis: dict, out: Path) -> Path:
 def posterior_positions_figure(res, out: Path) -> Path:
     """Fig. 2: radial and tangential position posteriors, ML solid, truth dotted."""
     from ..analysis.offsets import radial_tangential, radial_unit_vectors
-    from ..estimators import weighted_quantile
 
     truth = res.truth_fields()
     e_r = radial_unit_vectors(truth)
@@ -358,8 +357,6 @@ def credible_levels(density: np.ndarray, probabilities=CORNER_LEVELS) -> list[fl
 def _corner_range(d: np.ndarray, w: np.ndarray, t: float) -> tuple[float, float]:
     """A corner panel's axis range: the central 99.6% of the weighted samples, widened to keep
     the truth (where known) in view, however far out."""
-    from ..estimators import weighted_quantile
-
     lo, hi = weighted_quantile(d, w, [0.002, 0.998])
     if np.isfinite(t):
         pad = 0.05 * (max(hi, t) - min(lo, t))
@@ -369,8 +366,6 @@ def _corner_range(d: np.ndarray, w: np.ndarray, t: float) -> tuple[float, float]
 
 def _corner_marginal(ax, d: np.ndarray, w: np.ndarray, bins: int, rng, t: float) -> None:
     """A diagonal panel: the weighted histogram, its 16/50/84% quantiles dashed, the truth."""
-    from ..estimators import weighted_quantile
-
     ax.hist(d, bins=bins, range=rng, weights=w, histtype="step", color="k")
     for q in weighted_quantile(d, w, [0.16, 0.5, 0.84]):
         ax.axvline(q, color="0.4", ls="--", lw=0.8)
