@@ -1,7 +1,8 @@
 """``bayeswl bench``: speed figures with ratios to a baseline measured in the same run.
 
 * physics: reduced shear of two NFW halos at 889 galaxies for K = 1, 64, 1024 parameter sets,
-  batched (compiled kernel) vs a plain per-point numpy evaluation.
+  batched (compiled kernel) vs a plain per-point numpy evaluation; κ, γ of every profile with a
+  compiled kernel against its numpy path, and against NFW's kernel.
 * likelihood: ln L per parameter point (baseline 2-halo model): the exact form vs option 7
   (interleaved, ratio), batched vs one point at a time vs the numpy path.
 * models: every shipped model fitted three times, in rounds (median CPU-s, µs per point, ratios to
@@ -99,7 +100,57 @@ def bench_physics(quick: bool) -> dict:
         "us_per_set": 1e6 * t_f / 1024,
         "ns_per_pair": 1e9 * t_f / (1024 * x.size * 2),
     }
+    out["profile_kernels_K256"] = bench_profile_kernels(x, y, space.geometry, quick)
     return out
+
+
+def bench_profile_kernels(x: np.ndarray, y: np.ndarray, geometry, quick: bool) -> dict:
+    """κ and γ of every registered profile with a compiled kernel at 256 parameter sets near its
+    ``example`` (what its kernel needs fixed at the example's value), at the galaxies ``x``,
+    ``y``: the kernel against the profile's numpy ``kappa_gamma``, interleaved, and each
+    kernel's cost relative to NFW's."""
+    from ._numba import use_compiled
+    from .profiles import available_profiles, get_profile
+
+    if not use_compiled():
+        return {}
+    rng = np.random.default_rng(2)
+    rows: dict = {}
+    reps = 3 if quick else 7
+    for name in available_profiles():
+        prof = get_profile(name)
+        if type(prof).kernel is None:
+            continue
+        params = {p: np.full(256, v) for p, v in prof.example.items()}
+        params["x"] = params["x"] + rng.normal(0.0, 5.0, 256)
+        params[prof.mass_param] = params[prof.mass_param] * rng.uniform(0.3, 3.0, 256)
+        pp = np.ascontiguousarray(np.column_stack([params[p] for p in prof.params]))
+        consts = prof.kernel_constants(geometry)
+        aux = prof.kernel_aux({p: prof.example[p] for p in prof.kernel_fixed})
+        out = np.zeros((3, 256, x.size))
+
+        def compiled(prof=prof, pp=pp, consts=consts, aux=aux, out=out):
+            type(prof).kernel(pp, consts, x, y, aux, out[0], out[1], out[2])
+
+        def numpy_path(prof=prof, params=params):
+            prof.kappa_gamma(x, y, 1.0, geometry, params)
+
+        compiled()
+        numpy_path()
+        t_c, t_n = [], []
+        for _ in range(reps):
+            t_c.append(_median_time(compiled, 1))
+            t_n.append(_median_time(numpy_path, 1))
+        t_c, t_n = float(np.median(t_c)), float(np.median(t_n))
+        rows[name] = {"ns_per_pair_kernel": 1e9 * t_c / (256 * x.size),
+                      "ns_per_pair_numpy": 1e9 * t_n / (256 * x.size),
+                      "speedup_kernel_vs_numpy": t_n / t_c}  # fmt: skip
+    ref = rows.get("nfw")
+    for r in rows.values():
+        r["kernel_ratio_vs_nfw"] = (
+            r["ns_per_pair_kernel"] / ref["ns_per_pair_kernel"] if ref else float("nan")
+        )
+    return rows
 
 
 def bench_likelihood(quick: bool) -> dict:
@@ -497,6 +548,13 @@ def _print(name: str, res: dict) -> None:
             f"   compiled ln L (profile kernels, g, de-lensing, exact form), K=1024: "
             f"{f['us_per_set']:.1f} us/set {f['ns_per_pair']:.1f} ns/pair"
         )
+        for prof, r in res["profile_kernels_K256"].items():
+            print(
+                f"   {prof:>8} kernel {r['ns_per_pair_kernel']:6.1f} ns/pair"
+                f"   numpy {r['ns_per_pair_numpy']:6.1f} ns/pair"
+                f"   ratio {r['speedup_kernel_vs_numpy']:.2f}x   vs NFW's kernel"
+                f" {r['kernel_ratio_vs_nfw']:.2f}x"
+            )
         return
     for k, v in res.items():
         if isinstance(v, dict):

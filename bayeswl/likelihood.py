@@ -350,7 +350,7 @@ class CompiledLikelihood(ShearLikelihood):
                     keys,
                     self.space.free_columns(keys),
                     p.kernel_constants(self.space.geometry),
-                    p.kernel_aux(),
+                    p.kernel_aux(self.space.fixed_values(h.name)),
                 )
             )
         self._reduce = shape_loglike_exact if self.form == "exact" else shape_loglike_option7
@@ -427,9 +427,13 @@ class CompiledLikelihood(ShearLikelihood):
 
 
 def compiled_available(space: ModelSpace) -> bool:
-    """Whether every profile of the model has a compiled kernel and compiled kernels are in use
-    (numba is there, outside :func:`bayeswl._numba.numpy_reference`)."""
-    return use_compiled() and all(type(p).kernel is not None for p in space.profiles)
+    """Whether every profile of the model has a compiled kernel that serves it (the model fixes
+    what :attr:`~bayeswl.profiles.base.HaloProfile.kernel_fixed` names) and compiled kernels
+    are in use (numba is there, outside :func:`bayeswl._numba.numpy_reference`)."""
+    return use_compiled() and all(
+        p.compiled_for(space.fixed_values(h.name))
+        for h, p in zip(space.config.halos, space.profiles, strict=True)
+    )
 
 
 @dataclass

@@ -143,6 +143,11 @@ class ModelSpace:
             out[conc] = prof.concentration(rule, out[mass], self.geometry.h)
         return out
 
+    def fixed_values(self, halo: str) -> dict[str, float]:
+        """The fixed parameters of halo ``halo`` (its name in the model): parameter → value."""
+        prefix = f"{halo}."
+        return {t[len(prefix) :]: float(v) for t, v in self._fixed if t.startswith(prefix)}
+
     def free_columns(self, keys: list[str]) -> np.ndarray | None:
         """The columns of a point that :meth:`values` returns for ``keys`` unchanged, or None
         when any of them is fixed or derived (then only :meth:`values` has it)."""

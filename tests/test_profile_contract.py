@@ -26,11 +26,14 @@ def _grid():
 
 
 def _points(prof, k=7):
-    """k parameter sets around the profile's example (masses ×0.3–3, centres moved)."""
+    """k parameter sets around the profile's example (masses ×0.3–3, centres moved; what its
+    kernel needs fixed at the example's value)."""
     rng = np.random.default_rng(len(prof.name))
     out = {}
     for p, v in prof.example.items():
-        if p in ("x", "y"):
+        if p in prof.kernel_fixed:
+            out[p] = np.full(k, v)
+        elif p in ("x", "y"):
             out[p] = v + rng.normal(0, 5, k)
         elif p == prof.mass_param:
             out[p] = v * np.exp(rng.uniform(np.log(0.3), np.log(3), k))
@@ -44,7 +47,8 @@ def _points(prof, k=7):
 def _kernel(prof, params, x, y, kap, g1, g2):
     pp = np.column_stack([np.broadcast_to(params[p], kap.shape[:1]) for p in prof.params])
     consts = prof.kernel_constants(GEO)
-    type(prof).kernel(np.ascontiguousarray(pp), consts, x, y, prof.kernel_aux(), kap, g1, g2)
+    aux = prof.kernel_aux({p: prof.example[p] for p in prof.kernel_fixed})
+    type(prof).kernel(np.ascontiguousarray(pp), consts, x, y, aux, kap, g1, g2)
 
 
 @pytest.mark.parametrize("name", available_profiles())

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from scipy import integrate, special
 
+from bayeswl._numba import numpy_reference, use_compiled
 from bayeswl.config import field_from_dict, model_from_dict
 from bayeswl.cosmology import LensGeometry, make_cosmology
-from bayeswl.likelihood import build_likelihood
+from bayeswl.likelihood import CompiledLikelihood, build_likelihood
 from bayeswl.model import ModelSpace
 from bayeswl.profiles import get_profile
-from bayeswl.profiles.einasto import einasto_scales, einasto_table
-from bayeswl.profiles.radial_table import RadialTable
+from bayeswl.profiles.einasto import einasto_kernel_aux, einasto_scales, einasto_table
+from bayeswl.profiles.radial_table import RadialTable, spline_value
 from bayeswl.simulate import simulate
 
 
@@ -25,7 +26,7 @@ def _sigma_quad(x, alpha):
                                 epsabs=0, epsrel=1e-12)[0]  # fmt: skip
 
 
-@pytest.mark.parametrize("alpha", [0.12, 0.18, 0.5])
+@pytest.mark.parametrize("alpha", [0.12, 0.18, 0.5, 0.95])
 def test_einasto_table_is_the_line_of_sight_integral(alpha):
     """s(X) = 2∫ρ dz and s̄(X) = (2/X²)∫ s X dX of the table equal direct quadrature; the
     projected mass out to the table's edge is the total mass 4π (e^{2/α}/α)(α/2)^{3/α} Γ(3/α)."""
@@ -93,3 +94,44 @@ def test_an_einasto_cluster_is_simulated_and_fitted_through_the_registry():
     lk = build_likelihood(space, table)
     truth, off = lk.batch(np.array([[0.0, 6e14], [20.0, 6e14]]))
     assert truth - lk.no_lens_logl() > 20 and truth - off > 5
+
+
+def test_the_compiled_kernels_mass_integral_is_scipys_incomplete_gamma():
+    """The kernel's spline of ln I(ln c) against scipy's incomplete gamma over c200's bounds,
+    for the shapes of cluster halos and the ends of α's range."""
+    rng = np.random.default_rng(4)
+    c = np.exp(rng.uniform(np.log(1e-3), np.log(1e3), 400))
+    for alpha in (0.05, 0.18, 0.95):
+        aux = einasto_kernel_aux(alpha)
+        got = np.exp([spline_value(aux, 2, v) for v in np.log(c)])
+        a3 = 3 / alpha
+        ref = ((np.exp(2 / alpha) / alpha) * (alpha / 2) ** a3 * special.gamma(a3)
+               * special.gammainc(a3, (2 / alpha) * c**alpha))  # fmt: skip
+        assert np.allclose(got, ref, rtol=1e-10, atol=0)
+
+
+@pytest.mark.skipif(not use_compiled(), reason="numba missing")
+def test_a_model_that_fixes_alpha_runs_the_compiled_likelihood_a_free_alpha_numpy():
+    """ln L of an Einasto model through its compiled kernel equals the numpy likelihood's; a
+    model with α free has no table for the kernel and runs the numpy likelihood."""
+    halo = {"profile": "einasto", "x": 0.0, "y": 0.0, "m200": 6e14, "c200": 4.0, "alpha": 0.18}
+    field = {"name": "ein", "seed": 5, "z_lens": 0.3, "halos": {"main": halo},
+             "galaxies": {"density": 60, "field_size": 200}}  # fmt: skip
+    table = simulate(field_from_dict(field, source="f"), 0)
+
+    def space(alpha):
+        fitted = {"profile": "einasto", "x": "uniform(-40, 40)", "y": "uniform(-40, 40)",
+                  "m200": "uniform(1e14, 2e15)", "c200": "uniform(1, 10)",
+                  "alpha": alpha}  # fmt: skip
+        model = {"name": "ein", "z_lens": 0.3, "halos": {"main": fitted}}
+        return ModelSpace(model_from_dict(model, source="m"))
+
+    fixed = space(0.18)
+    lk = build_likelihood(fixed, table)
+    assert isinstance(lk, CompiledLikelihood)
+    with numpy_reference():
+        ref = build_likelihood(fixed, table)
+    assert not isinstance(ref, CompiledLikelihood)
+    pts = fixed.transform(np.random.default_rng(6).uniform(size=(40, fixed.ndim)))
+    assert np.allclose(lk.batch(pts), ref.batch(pts), rtol=1e-9, atol=1e-7)
+    assert not isinstance(build_likelihood(space("uniform(0.15, 0.2)"), table), CompiledLikelihood)

@@ -61,6 +61,15 @@ class HaloProfile(ABC):
     #: :meth:`kernel_aux`. It derives scales with the same plain-arithmetic helpers as the numpy
     #: path (e.g. ``nfw_scale_values``). Wrap it in staticmethod.
     kernel: ClassVar[Callable | None] = None
+    #: Parameters the kernel needs the model to fix, because :meth:`kernel_aux` is built for
+    #: their values (a tabulated profile's shape: Einasto's α); a model that leaves one of
+    #: them free runs the numpy likelihood.
+    kernel_fixed: ClassVar[tuple[str, ...]] = ()
+
+    def compiled_for(self, fixed: Mapping[str, float]) -> bool:
+        """Whether :attr:`kernel` serves a model that fixes this halo's parameters to
+        ``fixed`` (name → value)."""
+        return type(self).kernel is not None and all(p in fixed for p in self.kernel_fixed)
 
     @classmethod
     def concentration_rule(cls, raw: object) -> str | None:
@@ -127,8 +136,10 @@ class HaloProfile(ABC):
         computed once per likelihood."""
         return _NO_AUX
 
-    def kernel_aux(self) -> np.ndarray:
-        """A read-only array the kernel needs besides ``hp`` (tables); empty by default."""
+    def kernel_aux(self, fixed: Mapping[str, float]) -> np.ndarray:
+        """A read-only array the kernel needs besides ``pp`` (tables), for a model that fixes
+        this halo's parameters to ``fixed`` (name → value; :attr:`kernel_fixed` among them);
+        empty by default."""
         return _NO_AUX
 
     @classmethod

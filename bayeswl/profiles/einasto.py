@@ -9,25 +9,37 @@ incomplete gamma function). With X = R/r₋₂ the projected density is Σ = ρ�
 
 computed by Gauss–Legendre quadrature in ln ζ and tabulated once per α (cached per process):
 κ = κ_s s(X), γ_t = κ_s (s̄ − s), κ_s = ρ₋₂ r₋₂ / Σ_crit,∞ (β = 1). α ≈ 0.17–0.2 for cluster
-halos (Gao et al. 2008). No compiled kernel: models with an Einasto halo use the numpy
-likelihood, and each distinct α costs a table (~0.6 CPU-s), so α is best fixed (``alpha:
-0.18``).
+halos (Gao et al. 2008). Each distinct α costs a table (~0.6 CPU-s), so α is best fixed
+(``alpha: 0.18``); a model that fixes it runs the compiled kernel (:func:`einasto_kernel`,
+which reads the table and a spline of ln I(ln c) for that α), one with a free α the numpy
+likelihood.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
+from .._numba import njit
 from ..cosmology import LensGeometry, r200_from
-from .base import HaloProfile, batch_params, offsets, register, tangential_to_complex
-from .radial_table import RadialTable
+from .base import (
+    R_MIN_ARCSEC,
+    HaloProfile,
+    batch_params,
+    offsets,
+    register,
+    tangential_to_complex,
+)
+from .radial_table import RadialTable, pack_spline, spline_value, table_values
 
 #: Gauss–Legendre panels and nodes per panel of the line-of-sight integral in ln ζ
 _PANELS, _PANEL_NODES = 64, 16
 #: the integral runs from ζ = 1e-12 to where the exponent has fallen by 80 (e^-80)
 _ZETA_MIN, _TAIL = 1e-12, 80.0
+#: the compiled kernel's spline of ln I(c): nodes uniform in ln c over c200's bounds
+_LN_C_NODES, _C_RANGE = 2001, (1e-3, 1e3)
 
 
 def einasto_surface_density(x: np.ndarray, alpha: float) -> np.ndarray:
@@ -66,8 +78,11 @@ def einasto_mass_integral(c: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=32)
 def einasto_table(alpha: float) -> RadialTable:
-    """The lensing table of shape ``alpha`` (one per α and process)."""
-    return RadialTable(lambda x: einasto_surface_density(x, alpha))
+    """The lensing table of shape ``alpha`` (one per α and process). It ends at X = 10⁴ or
+    where the density has fallen by e⁻⁶⁰⁰ (α ≳ 0.55), whichever is nearer: beyond, s(X)
+    underflows and the table takes the mass as converged."""
+    x_max = min(1e4, (1.0 + 300.0 * alpha) ** (1.0 / alpha))
+    return RadialTable(lambda x: einasto_surface_density(x, alpha), x_max=x_max)
 
 
 def einasto_scales(m200, c200, alpha, geometry: LensGeometry):
@@ -78,6 +93,50 @@ def einasto_scales(m200, c200, alpha, geometry: LensGeometry):
     r_s = r200_from(m, geometry.rho_crit) / c
     rho_s = m / (4.0 * np.pi * r_s**3 * einasto_mass_integral(c, alpha))
     return r_s * geometry.mpc_to_arcsec, np.where(good, rho_s * r_s / geometry.sigma_crit_inf, 0.0)
+
+
+@functools.lru_cache(maxsize=32)
+def einasto_kernel_aux(alpha: float) -> np.ndarray:
+    """What :func:`einasto_kernel` reads for shape ``alpha``: α, the length of the packed
+    spline of ln I over ln c (c200's bounds, error ~1e-11), that spline, then the lensing table
+    (:meth:`RadialTable.packed`). Read-only, one per α and process."""
+    from scipy.interpolate import CubicSpline
+
+    ln_c = np.linspace(np.log(_C_RANGE[0]), np.log(_C_RANGE[1]), _LN_C_NODES)
+    ln_i = pack_spline(CubicSpline(ln_c, np.log(einasto_mass_integral(np.exp(ln_c), alpha))))
+    aux = np.concatenate([[alpha, float(ln_i.size)], ln_i, einasto_table(alpha).packed()])
+    aux.flags.writeable = False
+    return aux
+
+
+@njit(fast=True)
+def einasto_kernel(pp, consts, x, y, aux, kappa, g1, g2):  # pragma: no cover - compiled
+    """Adds κ, γ (β = 1) of spherical Einasto halos of the shape α that ``aux``
+    (:func:`einasto_kernel_aux`) was built for; ``pp`` rows: x, y, m200, c200, α. ``consts``:
+    ρ_c, Σ_crit,∞, arcsec per Mpc. The scales as :func:`einasto_scales`, with I(c) from the
+    spline."""
+    rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
+    table = 2 + int(aux[1])
+    for k in range(pp.shape[0]):
+        if pp[k, 4] != aux[0]:
+            raise ValueError("einasto kernel: a row's alpha differs from its table's")
+        m200, c200 = pp[k, 2], pp[k, 3]
+        if not (m200 > 0.0 and c200 > 0.0):
+            continue
+        r_s = r200_from(m200, consts[0]) / c200
+        lc = math.log(min(max(c200, _C_RANGE[0]), _C_RANGE[1]))
+        rho_s = m200 / (4.0 * np.pi * r_s**3 * math.exp(spline_value(aux, 2, lc)))
+        ks = rho_s * r_s / consts[1]
+        inv_ts = 1.0 / (r_s * consts[2])
+        for i in range(x.size):
+            dx = x[i] - pp[k, 0]
+            dy = y[i] - pp[k, 1]
+            r2 = max(dx * dx + dy * dy, rmin2)
+            s, mean = table_values(aux, table, math.sqrt(r2) * inv_ts)
+            gt = ks * (mean - s) / r2
+            kappa[k, i] += ks * s
+            g1[k, i] -= gt * (dx * dx - dy * dy)
+            g2[k, i] -= gt * 2.0 * dx * dy
 
 
 @register
@@ -111,3 +170,12 @@ class Einasto(HaloProfile):
         kappa = kappa_s * s * beta
         gamma_t = kappa_s * (mean - s) * beta
         return kappa, tangential_to_complex(gamma_t, dx, dy, r)
+
+    kernel = staticmethod(einasto_kernel)
+    kernel_fixed = ("alpha",)
+
+    def kernel_constants(self, geometry):
+        return np.array([geometry.rho_crit, geometry.sigma_crit_inf, geometry.mpc_to_arcsec])
+
+    def kernel_aux(self, fixed):
+        return einasto_kernel_aux(float(fixed["alpha"]))

@@ -158,7 +158,7 @@ class NFW(HaloProfile):
     def kernel_constants(self, geometry):
         return _constants(geometry)
 
-    def kernel_aux(self):
+    def kernel_aux(self, fixed):
         return radial.tables()
 
     def potential(self, x, y, beta, geometry, params):

@@ -13,14 +13,21 @@ the worked example (:mod:`bayeswl.profiles.einasto`, docs/profiles.md). The inte
 first node assumes s ∝ X^(−a) there, a from the first two nodes (a core, a = 0, or a cusp,
 0 < a < 2); beyond the last node the mass is taken as converged (s̄ ∝ X⁻², s = 0).
 
+Compiled kernels read the same splines from one float64 array (:meth:`RadialTable.packed`,
+:func:`pack_spline`) through :func:`table_values` and :func:`spline_value`, so a tabulated
+profile gets a kernel without a table format of its own (Einasto's, again).
+
 Nothing here knows a halo, a cosmology or a likelihood.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
+
+from .._numba import njit
 
 
 class RadialTable:
@@ -66,3 +73,64 @@ class RadialTable:
             s = np.where(beyond, 0.0, s)
             mean = np.where(beyond, 2.0 * self.enclosed_max / np.maximum(x, self.x_max) ** 2, mean)
         return s, mean
+
+    def packed(self) -> np.ndarray:
+        """The table as one float64 array for :func:`table_values`: x_min, x_max, the enclosed
+        mass at x_max, the length of the packed ln s spline, then both packed splines."""
+        ln_s = pack_spline(self._ln_s)  # the same breakpoints as ln s̄: one search for both
+        head = [self.x_min, self.x_max, self.enclosed_max, float(ln_s.size)]
+        return np.concatenate([head, ln_s, pack_spline(self._ln_mean)])
+
+
+def pack_spline(spline) -> np.ndarray:
+    """A scipy cubic spline (``CubicSpline``, a ``PPoly`` of order 4) as one float64 array:
+    its number of breakpoints n, the n breakpoints, then the four coefficients of each of its
+    n − 1 pieces together (highest power first); what :func:`spline_value` reads."""
+    x, c = np.asarray(spline.x, dtype=float), np.asarray(spline.c, dtype=float)
+    if c.shape != (4, x.size - 1):
+        raise ValueError(f"expected a cubic spline, got coefficients of shape {c.shape}")
+    return np.concatenate([[float(x.size)], x, c.T.ravel()])
+
+
+@njit(inline=True)
+def spline_piece(packed, start, t):
+    """The piece i of the spline packed at ``packed[start:]`` (:func:`pack_spline`) that holds
+    ``t`` (the end pieces beyond the breakpoints), and t's offset from its breakpoint.
+    Breakpoints nearly uniform: i is found by division, then moved by a step for rounding."""
+    n = int(packed[start])
+    x0 = packed[start + 1]
+    i = int((t - x0) / (packed[start + n] - x0) * (n - 1)) if t > x0 else 0
+    i = min(i, n - 2)
+    while i > 0 and t < packed[start + 1 + i]:
+        i -= 1
+    while i < n - 2 and t >= packed[start + 2 + i]:
+        i += 1
+    return i, t - packed[start + 1 + i]
+
+
+@njit(inline=True)
+def piece_value(packed, start, i, d):
+    """Piece ``i`` of the spline packed at ``packed[start:]`` at offset ``d``."""
+    c = start + 1 + int(packed[start]) + 4 * i
+    return ((packed[c] * d + packed[c + 1]) * d + packed[c + 2]) * d + packed[c + 3]
+
+
+@njit(inline=True)
+def spline_value(packed, start, t):
+    """The spline packed at ``packed[start:]`` (:func:`pack_spline`) at ``t``, its end pieces
+    extrapolated as scipy's are."""
+    i, d = spline_piece(packed, start, t)
+    return piece_value(packed, start, i, d)
+
+
+@njit(inline=True)
+def table_values(packed, start, x):
+    """s(X) and s̄(X) of the table packed at ``packed[start:]`` (:meth:`RadialTable.packed`)
+    at one X > 0, as :meth:`RadialTable.__call__` gives them."""
+    x_min, x_max = packed[start], packed[start + 1]
+    if x > x_max:
+        return 0.0, 2.0 * packed[start + 2] / (x * x)
+    first = start + 4
+    second = first + int(packed[start + 3])
+    i, d = spline_piece(packed, first, math.log(min(max(x, x_min), x_max)))  # both splines'
+    return math.exp(piece_value(packed, first, i, d)), math.exp(piece_value(packed, second, i, d))
