@@ -102,10 +102,12 @@ def polish_summary(rows: list[dict], listed: int = 10) -> dict:
     }
 
 
-def primary_model(rows: list[dict], store_root: Path) -> str:
-    """The first model of the run file (the one whose positions are studied)."""
+def primary_model(rows: list[dict], store_root: Path, run_config: dict | None = None) -> str:
+    """The first model of the run file (the one whose positions are studied); ``run_config``:
+    the run file's mapping if the caller has read it (else read from ``store_root``)."""
     models = sorted({r["model"] for r in rows})
-    listed = RunStore(store_root).run_config().get("models") or []
+    cfg = RunStore(store_root).run_config() if run_config is None else run_config
+    listed = cfg.get("models") or []
     for m in listed if isinstance(listed, list) else []:
         stem = Path(str(m)).stem
         if stem in models:
@@ -154,12 +156,14 @@ def delta_table(ds, model, halo, estimator, direction, xvar) -> list[dict]:
     return out
 
 
-def analyse(rows: list[dict], store_root: Path, *, dataset=None) -> dict:
+def analyse(
+    rows: list[dict], store_root: Path, *, dataset=None, run_config: dict | None = None
+) -> dict:
     """Every statistic of the report from the task rows; ``dataset``: the rows' study dataset
-    (:func:`study_dataset`) if the caller has built it already."""
+    (:func:`study_dataset`), ``run_config``: the run file's mapping, if the caller has them."""
     if not rows:
         return {"n_tasks": 0}
-    prim = primary_model(rows, store_root)
+    prim = primary_model(rows, store_root, run_config)
     prow = [r for r in rows if r["model"] == prim]
     xvar, xs = _x_axis(prow)
     halos = sorted({h for r in prow for h in r["halos"]}, key=lambda h: (h != "main", h))

@@ -148,10 +148,11 @@ class RunStore:
             return ""
         return str(man.get("run_yaml", "") or "") if isinstance(man, dict) else ""
 
-    def run_config(self) -> dict:
-        """The run file's mapping, from the manifest's copy of its text ({} when unreadable)."""
+    def run_config(self, text: str | None = None) -> dict:
+        """The run file's mapping, from the manifest's copy of its text, or from ``text`` that
+        :meth:`run_text` already gave ({} when unreadable)."""
         try:
-            cfg = yaml.safe_load(self.run_text() or "{}")
+            cfg = yaml.safe_load((self.run_text() if text is None else text) or "{}")
         except yaml.YAMLError:
             return {}
         return cfg if isinstance(cfg, dict) else {}

@@ -29,8 +29,10 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     rows = collect(store)
     if not rows:
         raise BayeswlInputError("no finished task to report on yet", source=str(run_dir))
-    dataset = study_dataset(rows, run_yaml=store.run_text())
-    a = analyse(rows, run_dir, dataset=dataset)
+    run_text = store.run_text()  # the manifest read once for the text, the mapping, the model
+    run_cfg = store.run_config(run_text)
+    dataset = study_dataset(rows, run_yaml=run_text)
+    a = analyse(rows, run_dir, dataset=dataset, run_config=run_cfg)
     status = store.status()
     out.mkdir(parents=True, exist_ok=True)
     figs = {}
@@ -58,7 +60,6 @@ def build_report(run_dir: Path, out: Path) -> dict[str, Path]:
     summ = arviz_summaries(first_res)
     per_model = [load_result(store.result_path(next(r for r in rows if r["model"] == m)["key"]))
                  for m in a["models"]]  # fmt: skip
-    run_cfg = store.run_config()
     n_real = sorted({n for n in a["realisations_per_cell"].values()})
     study = [
         ("run", f"{run_cfg.get('name', run_dir.name)}, run seed {run_cfg.get('seed')}"),
