@@ -15,7 +15,8 @@
 * startup: CPU-s of fresh processes against a bare ``python -c pass`` run beside them:
   ``bayeswl --help``, ``import bayeswl.fit``, and a fit's start-up (imports, reading the
   catalogue, building the likelihood, loading the compiled kernels at its first batch), with
-  the in-process split of the last and the marginal cost of each heavy dependency.
+  the in-process split of the last, the marginal cost of each heavy dependency, and the floor
+  (numpy, numba, dynesty, astropy.units and h5py imported together).
 
 Timings are medians of repeats; no number here is asserted by a test.
 """
@@ -464,6 +465,10 @@ _DEPENDENCIES = (
 )  # fmt: skip
 
 
+#: the libraries no fit can start without, imported together: the floor of a fit's start-up
+_FLOOR = ("numpy", "numba", "dynesty", "astropy.units", "h5py")
+
+
 def _child_cpu(args: list[str]) -> tuple[float, str]:
     """CPU-s (user + system) of one child process, and what it printed."""
     import resource
@@ -497,6 +502,8 @@ def bench_startup(quick: bool) -> dict:
             "help": [py, "-c", "import sys; from bayeswl.cli import main; sys.argv[0] = 'bayeswl'; "
                      "main(['--help'])"],
             "import_fit": [py, "-c", "import bayeswl.fit"],
+            # what a fit cannot run without (kernels, sampler, result file, units): the floor
+            "import_floor": [py, "-c", f"import {', '.join(_FLOOR)}"],
             "fit_startup": [py, "-c", _STARTUP_CHILD, str(cat), model],
         }  # fmt: skip
         commands.update({f"import {m}": [py, "-c", f"import {m}"] for m in _DEPENDENCIES})
@@ -514,7 +521,7 @@ def bench_startup(quick: bool) -> dict:
     return {
         "repeats": reps,
         "cpu_s_python_pass": base,
-        **{f"cpu_s_{k}": med[k] for k in ("help", "import_fit", "fit_startup")},
+        **{f"cpu_s_{k}": med[k] for k in ("help", "import_floor", "import_fit", "fit_startup")},
         **{f"ratio_{k}_vs_pass": med[k] / base for k in ("help", "import_fit", "fit_startup")},
         "fit_startup_phases_cpu_s": {
             k: float(np.median([p[k] for p in phases])) for k in phases[0]
