@@ -33,6 +33,21 @@ def test_noise_free_chi_density_is_the_simulators(kappa, gabs):
     _assert_equality(r, 0.03)
 
 
+def test_next_to_a_critical_curve_the_default_step_resolves_the_density():
+    """At |g| = 0.9995 (a galaxy 5e-4 from an isothermal halo's Einstein ring) the χ density is
+    still the simulator's, seen with the default step (a hundredth of the distance to the
+    curve); a fixed step of 1e-4, a fifth of that distance, breaks the second difference and
+    the check reads a false failure (ratio ~0.9)."""
+    kappa, gabs = 0.3, 0.9995
+    gamma = gabs * (1 - kappa) * np.exp(0.7j)
+    r = information_check(None, kappa, gamma, CHI, NO_NOISE, sigma_int=0.3, draws=100_000,
+                          seed=7)  # fmt: skip
+    _assert_equality(r, 0.03)
+    coarse = information_check(None, kappa, gamma, CHI, NO_NOISE, sigma_int=0.3,
+                               draws=100_000, seed=7, step=1e-4)  # fmt: skip
+    assert np.all(coarse.ratio < 0.95)
+
+
 def test_the_check_fails_a_wrong_likelihood():
     """A likelihood whose σ_int (0.3) is not the simulator's (0.26) claims more curvature than
     its score varies by: E[s²]/E[−H] ≈ (0.26/0.3)² in the lens strength, far from 1."""

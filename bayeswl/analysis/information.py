@@ -55,6 +55,17 @@ class InformationCheck:
         return self.fisher_score / self.fisher_curvature
 
 
+def difference_step(kappa: float, gamma: complex) -> float:
+    """The default difference step of :func:`information_check`: 1e-4, or a hundredth of the
+    lens-strength distance to the critical curve |g| = 1 where that is smaller. With
+    g(λ) = λγ/(1 − λκ), d ln|g|/dλ = 1/(1 − κ), so that distance is |ln|g|| |1 − κ|; near the
+    curve the shapes' density changes over it, and a step of 1e-4 at |g| = 0.999 already
+    breaks the second difference (measured: E[s²]/E[−H] 0.975 at step 1e-4, 1.003 at 1e-5)."""
+    g = abs(complex(gamma) / (1.0 - kappa)) if kappa != 1.0 else np.inf
+    distance = abs(np.log(g)) * abs(1.0 - kappa) if np.isfinite(g) and g > 0 else np.inf
+    return float(min(1e-4, 0.01 * distance))
+
+
 def information_check(
     space,
     kappa: float,
@@ -66,7 +77,7 @@ def information_check(
     sigma_noise: float = 0.0,
     draws: int = 200_000,
     seed: int = 0,
-    step: float = 1e-4,
+    step: float | None = None,
 ) -> InformationCheck:
     """The information equality of the exact likelihood for one source at total κ and γ.
 
@@ -74,7 +85,10 @@ def information_check(
     noise; a shape bias breaks the equality, as it should); ``sigma_int`` and ``sigma_noise``
     (per component, in the field's convention) the likelihood's. ``space`` is any model space
     (the likelihood's error messages name its file; its parameters are not used). Derivatives by
-    central differences of step ``step`` in λ and φ."""
+    central differences of step ``step`` in λ and φ; by default :func:`difference_step`, which
+    keeps the step well inside the distance to the critical curve."""
+    if step is None:
+        step = difference_step(kappa, gamma)
     rng = realisation_rngs(seed, 0)
     k = np.full(draws, float(kappa))
     g = np.full(draws, complex(gamma))
