@@ -161,6 +161,12 @@ class HaloProfile(ABC):
                 )
 
 
+def scale_constants(geometry: LensGeometry) -> np.ndarray:
+    """ρ_c [M_sun/Mpc³], Σ_crit,∞ [M_sun/Mpc²] and arcsec per Mpc at the lens: the ``consts``
+    that kernels of halos with a scale radius (NFW, PE-NFW, Einasto) read, in this order."""
+    return np.array([geometry.rho_crit, geometry.sigma_crit_inf, geometry.mpc_to_arcsec])
+
+
 def register(cls: type[HaloProfile]) -> type[HaloProfile]:
     """Class decorator: make a profile available by its :attr:`~HaloProfile.name`."""
     _REGISTRY[cls.name] = cls

@@ -30,6 +30,7 @@ from .base import (
     batch_params,
     offsets,
     register,
+    scale_constants,
     tangential_to_complex,
 )
 from .radial_table import RadialTable, pack_spline, spline_value, table_values
@@ -85,14 +86,28 @@ def einasto_table(alpha: float) -> RadialTable:
     return RadialTable(lambda x: einasto_surface_density(x, alpha), x_max=x_max)
 
 
+def einasto_scale_values(m200, c200, mass_integral, rho_crit, sigma_crit_inf, mpc_to_arcsec):
+    """θ₋₂ [arcsec] and κ_s (β = 1) of Einasto halos with M200c > 0 and c200 > 0, given
+    ``mass_integral`` I(c200): r₋₂ = r200/c, ρ₋₂ = M200/(4π r₋₂³ I), κ_s = ρ₋₂ r₋₂ / Σ_crit,∞.
+    Plain arithmetic, shared by the numpy path (I from scipy) and the kernel (I from its
+    spline)."""
+    r_s = r200_from(m200, rho_crit) / c200
+    rho_s = m200 / (4.0 * np.pi * r_s**3 * mass_integral)
+    return r_s * mpc_to_arcsec, rho_s * r_s / sigma_crit_inf
+
+
+_scale_values_c = njit(einasto_scale_values)
+
+
 def einasto_scales(m200, c200, alpha, geometry: LensGeometry):
     """θ₋₂ [arcsec] and κ_s = ρ₋₂ r₋₂ / Σ_crit,∞ of Einasto halos (massless: κ_s = 0)."""
     m200, c200, alpha = (np.asarray(a, dtype=float) for a in (m200, c200, alpha))
     good = (m200 > 0) & (c200 > 0)
     m, c = np.where(good, m200, 1.0), np.where(good, c200, 1.0)
-    r_s = r200_from(m, geometry.rho_crit) / c
-    rho_s = m / (4.0 * np.pi * r_s**3 * einasto_mass_integral(c, alpha))
-    return r_s * geometry.mpc_to_arcsec, np.where(good, rho_s * r_s / geometry.sigma_crit_inf, 0.0)
+    theta_s, kappa_s = einasto_scale_values(
+        m, c, einasto_mass_integral(c, alpha), *scale_constants(geometry)
+    )
+    return theta_s, np.where(good, kappa_s, 0.0)
 
 
 @functools.lru_cache(maxsize=32)
@@ -113,8 +128,8 @@ def einasto_kernel_aux(alpha: float) -> np.ndarray:
 def einasto_kernel(pp, consts, x, y, aux, kappa, g1, g2):  # pragma: no cover - compiled
     """Adds κ, γ (β = 1) of spherical Einasto halos of the shape α that ``aux``
     (:func:`einasto_kernel_aux`) was built for; ``pp`` rows: x, y, m200, c200, α. ``consts``:
-    ρ_c, Σ_crit,∞, arcsec per Mpc. The scales as :func:`einasto_scales`, with I(c) from the
-    spline."""
+    :func:`~bayeswl.profiles.base.scale_constants`. The scales by :func:`einasto_scale_values`,
+    with I(c) from the spline."""
     rmin2 = R_MIN_ARCSEC * R_MIN_ARCSEC
     table = 2 + int(aux[1])
     for k in range(pp.shape[0]):
@@ -123,11 +138,10 @@ def einasto_kernel(pp, consts, x, y, aux, kappa, g1, g2):  # pragma: no cover - 
         m200, c200 = pp[k, 2], pp[k, 3]
         if not (m200 > 0.0 and c200 > 0.0):
             continue
-        r_s = r200_from(m200, consts[0]) / c200
         lc = math.log(min(max(c200, _C_RANGE[0]), _C_RANGE[1]))
-        rho_s = m200 / (4.0 * np.pi * r_s**3 * math.exp(spline_value(aux, 2, lc)))
-        ks = rho_s * r_s / consts[1]
-        inv_ts = 1.0 / (r_s * consts[2])
+        theta_s, ks = _scale_values_c(m200, c200, math.exp(spline_value(aux, 2, lc)),
+                                      consts[0], consts[1], consts[2])  # fmt: skip
+        inv_ts = 1.0 / theta_s
         for i in range(x.size):
             dx = x[i] - pp[k, 0]
             dy = y[i] - pp[k, 1]
@@ -153,7 +167,7 @@ class Einasto(HaloProfile):
         "x": (-np.inf, np.inf),
         "y": (-np.inf, np.inf),
         "m200": (0.0, np.inf),
-        "c200": (1e-3, 1e3),
+        "c200": _C_RANGE,
         "alpha": (0.05, 1.0),
     }
 
@@ -175,7 +189,7 @@ class Einasto(HaloProfile):
     kernel_fixed = ("alpha",)
 
     def kernel_constants(self, geometry):
-        return np.array([geometry.rho_crit, geometry.sigma_crit_inf, geometry.mpc_to_arcsec])
+        return scale_constants(geometry)
 
     def kernel_aux(self, fixed):
         return einasto_kernel_aux(float(fixed["alpha"]))

@@ -25,6 +25,7 @@ from .base import (
     batch_params,
     offsets,
     register,
+    scale_constants,
     tangential_to_complex,
 )
 
@@ -60,14 +61,9 @@ def nfw_scales(m200: np.ndarray, c200: np.ndarray, geometry: LensGeometry):
     c200 = np.asarray(c200, dtype=float)
     good = (m200 > 0) & (c200 > 0)
     theta_s, kappa_s = nfw_scale_values(
-        np.where(good, m200, 1.0), np.where(good, c200, 1.0), *_constants(geometry)
+        np.where(good, m200, 1.0), np.where(good, c200, 1.0), *scale_constants(geometry)
     )
     return theta_s, np.where(good, kappa_s, 0.0)
-
-
-def _constants(geometry: LensGeometry) -> np.ndarray:
-    """ρ_c, Σ_crit,∞, arcsec per Mpc: what NFW kernels read of the lens geometry."""
-    return np.array([geometry.rho_crit, geometry.sigma_crit_inf, geometry.mpc_to_arcsec])
 
 
 _scale_values_c = njit(nfw_scale_values)
@@ -156,7 +152,7 @@ class NFW(HaloProfile):
         return r * np.cos(t), r * np.sin(t)
 
     def kernel_constants(self, geometry):
-        return _constants(geometry)
+        return scale_constants(geometry)
 
     def kernel_aux(self, fixed):
         return radial.tables()

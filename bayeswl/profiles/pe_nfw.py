@@ -20,8 +20,8 @@ import numpy as np
 from .._numba import njit
 from ..cosmology import maccio08_concentration
 from . import _nfw_radial as radial
-from .base import HaloProfile, batch_params, offsets, register, rotate
-from .nfw import _constants, halo_row_scales, nfw_f_h, nfw_potential_dimless, nfw_scales
+from .base import HaloProfile, batch_params, offsets, register, rotate, scale_constants
+from .nfw import halo_row_scales, nfw_f_h, nfw_potential_dimless, nfw_scales
 
 #: floor of r_ε² [arcsec²] (a galaxy on the centre)
 R2_MIN = 1e-8
@@ -118,7 +118,7 @@ class PseudoEllipticalNFW(HaloProfile):
     kernel = staticmethod(pe_nfw_kernel)
 
     def kernel_constants(self, geometry):
-        return _constants(geometry)
+        return scale_constants(geometry)
 
     def kernel_aux(self, fixed):
         return radial.tables()
