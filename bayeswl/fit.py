@@ -151,6 +151,7 @@ def _sample(
         checkpoint_tag=tag,
         resume=resume,
         progress=progress,
+        periodic=space.periodic_columns(),
     )
 
 

@@ -519,12 +519,14 @@ def test_patches_are_installed_only_for_the_dynesty_versions_they_were_checked_a
             assert getattr(dynesty.sampler, name) is getattr(dynesty.utils, name)
 
 
-def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
+@pytest.mark.parametrize("periodic", [(), (0,)], ids=["walls", "periodic"])
+def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch, periodic):
     """The start points and ellipsoids of a proposal queue drawn in one pass
     (:func:`bayeswl.sampling.dynesty_patches.draw_starts`) are the ones dynesty's
     ``propose_live`` draws point by point: a two-peak fit (a multi-ellipsoid bound of several
-    ellipsoids) gives the same run to the bit with dynesty proposing every queue itself; a queue
-    that falls back leaves the generator where it was; dynesty's method is back after the run."""
+    ellipsoids, bare or in dynesty's periodic bound) gives the same run to the bit with dynesty
+    proposing every queue itself; a queue that falls back leaves the generator where it was;
+    dynesty's method is back after the run."""
     import dynesty.sampler
 
     import bayeswl.sampling.dynesty_patches as patches
@@ -546,7 +548,7 @@ def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
         starts = draw(sampler, loglstar)
         used.append(starts is not None)
         if starts is not None:
-            ells.append(len(sampler.bound.ells))
+            ells.append(len(getattr(sampler.bound, "bound", sampler.bound).ells))
             # forcing the fallback after the draws leaves rstate as it was
             before = sampler.rstate.bit_generator.state
             monkeypatch.setattr(patches, "_CONTAINS_MARGIN", 2.0)
@@ -556,11 +558,15 @@ def test_queue_starts_drawn_at_once_are_dynestys(monkeypatch):
         return starts
 
     monkeypatch.setattr(patches, "draw_starts", counted)
-    fast = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
+    fast = run_nested(
+        TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False, periodic=periodic
+    )
     assert sum(used) > 10 and max(ells) >= 2
     assert dynesty.sampler.Sampler._fill_queue is patches._DYNESTY_FILL_QUEUE
     monkeypatch.setattr(patches, "draw_starts", lambda sampler, loglstar: None)
-    own = run_nested(TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False)
+    own = run_nested(
+        TwoPeaks(), PriorTransform(space), space.ndim, settings, progress=False, periodic=periodic
+    )
     assert np.array_equal(fast.samples_u, own.samples_u) and np.array_equal(fast.logl, own.logl)
     assert fast.ncall == own.ncall and fast.logz == own.logz
 
@@ -577,3 +583,74 @@ def test_prior_cdf_inverts_the_prior_transform():
         assert np.allclose(c, u[:, space.names.index(name)], atol=1e-12)
     lu = LogUniform(1e13, 1e15)
     assert np.allclose(lu.cdf(lu.ppf(np.array([0.1, 0.7]), 1e13, 1e15)), [0.1, 0.7])
+
+
+def test_periodic_columns_are_full_turns_of_a_declared_period():
+    """An ellipse's angle with a uniform prior over a whole number of half turns wraps; over part
+    of one, or under another prior, it does not; circular halos have none."""
+    base = load_model(REPO / "models/sie_main_sub.yaml").to_dict()
+    assert ModelSpace(load_model(REPO / "models/sie_main_sub.yaml")).periodic_columns() == [4]
+    for angle, wraps in (("uniform(-90, 270)", True), ("uniform(0, 90)", False),
+                         ("log_uniform(1, 181)", False), ("uniform(0, 179.9)", False)):  # fmt: skip
+        d = json.loads(json.dumps(base))
+        d["halos"]["main"]["angle"] = angle
+        assert ModelSpace(model_from_dict(d)).periodic_columns() == ([4] if wraps else []), angle
+    assert ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml")).periodic_columns() == []
+
+
+class SeamMode:
+    """ln L = κ (cos 2πu₀ − 1) − (u₁ − ½)²/(2·0.05²) on the unit cube (identity transform): a von
+    Mises mode on the seam u₀ = 0 ≡ 1 of a periodic coordinate. ln Z = ln(I₀(κ) e^{−κ}) +
+    ln(√(2π)·0.05) (the Gaussian is well inside the cube)."""
+
+    kappa, sigma = 40.0, 0.05
+
+    def batch(self, v):
+        v = np.atleast_2d(v)
+        return (
+            self.kappa * (np.cos(2 * np.pi * v[:, 0]) - 1)
+            - 0.5 * ((v[:, 1] - 0.5) / self.sigma) ** 2
+        )
+
+    def __call__(self, v):
+        return float(self.batch(v)[0])
+
+    @staticmethod
+    def transform():
+        class Identity:
+            @staticmethod
+            def batch(u):
+                return np.atleast_2d(u)
+
+            def __call__(self, u):
+                return np.asarray(u, dtype=float)
+
+        return Identity()
+
+    @property
+    def logz(self) -> float:
+        from scipy.special import i0e
+
+        return float(np.log(i0e(self.kappa)) + np.log(np.sqrt(2 * np.pi) * self.sigma))
+
+
+@pytest.mark.parametrize("sample", ["rwalk", "unif"])
+def test_a_periodic_coordinate_keeps_a_mode_on_its_seam_whole(sample):
+    """With ``periodic=[0]`` the batched samplers bound and walk across u₀ = 0 ≡ 1: ln Z within
+    3 logzerr of the closed form, half the posterior on each side of the seam and the wrapped
+    coordinate's σ the von Mises one, each within 3.5σ of its sampling error from the weights'
+    effective sample size. (Without ``periodic``, walks cannot cross the seam and the two halves'
+    shares drift apart: 0.563 / 0.437 at this seed's rwalk, 4.4σ.)"""
+    like = SeamMode()
+    settings = {"nlive": 300, "sample": sample, "walks": 25, "queue_size": 30, "dlogz": 0.05,
+                "seed": 5}  # fmt: skip
+    run = run_nested(like, like.transform(), 2, settings, progress=False, periodic=[0])
+    assert abs(run.logz - like.logz) < EVIDENCE_SIGMAS * run.logzerr
+    w = run.weights()
+    ess = 1.0 / np.sum(w * w)
+    u0 = run.samples[:, 0]
+    assert np.all((u0 >= 0) & (u0 < 1))
+    assert abs(w[u0 < 0.5].sum() - 0.5) < 3.5 * np.sqrt(0.25 / ess)
+    wrapped = np.mod(u0 + 0.5, 1.0) - 0.5
+    sd_vm = stats.vonmises(kappa=like.kappa, scale=1 / (2 * np.pi)).std()
+    assert abs(np.sqrt(w @ wrapped**2) / sd_vm - 1) < 3.5 * np.sqrt(1 / (2 * ess))

@@ -109,6 +109,26 @@ def test_kappa_gamma_from_potential(name):
     assert np.max(np.abs(0.5 * (pxx - pyy) + 1j * pxy - gam[0]) / scale) < FD_TOL
 
 
+@pytest.mark.parametrize("name", available_profiles())
+def test_declared_periods_are_periods_of_the_lens(name):
+    """A parameter the profile declares periodic (:attr:`HaloProfile.periods`) gives the same κ
+    and γ one period on, and not half a period on (so the period is the smallest one)."""
+    prof = get_profile(name)
+    if not prof.periods:
+        pytest.skip(f"{name} declares no periodic parameter")
+    x, y = _grid()
+    params = _points(prof)
+    kap, gam = prof.kappa_gamma(x, y, 1.0, GEO, params)
+    scale = np.abs(kap) + np.abs(gam)
+    for p, period in prof.periods.items():
+        for shift, same in ((period, True), (-2 * period, True), (period / 2, False)):
+            moved = {**params, p: params[p] + shift}
+            kap2, gam2 = prof.kappa_gamma(x, y, 1.0, GEO, moved)
+            gap = np.max(np.abs(gam2 - gam) / scale)
+            assert (gap < 1e-10) == same, (p, shift, gap)
+            assert np.max(np.abs(kap2 - kap) / scale) < 1e-10 or not same
+
+
 def test_a_concentration_rule_is_the_profiles_own(monkeypatch):
     """A profile's concentration–mass rule lives in the profile class alone: a profile with a
     rule of its own (c = 3 + M/10¹⁵ M☉, any h) gives that concentration to a model's derived

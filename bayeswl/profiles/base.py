@@ -65,6 +65,10 @@ class HaloProfile(ABC):
     #: their values (a tabulated profile's shape: Einasto's α); a model that leaves one of
     #: them free runs the numpy likelihood.
     kernel_fixed: ClassVar[tuple[str, ...]] = ()
+    #: Parameters on which κ and γ depend periodically, name → period in the parameter's unit
+    #: (an ellipse's position angle: 180 deg). A uniform prior over a whole number of periods
+    #: makes that unit-cube coordinate periodic for the sampler (``ModelSpace.periodic_columns``).
+    periods: ClassVar[Mapping[str, float]] = {}
 
     def compiled_for(self, fixed: Mapping[str, float]) -> bool:
         """Whether :attr:`kernel` serves a model that fixes this halo's parameters to

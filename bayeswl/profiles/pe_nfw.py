@@ -95,6 +95,7 @@ class PseudoEllipticalNFW(HaloProfile):
         "ellipticity": (0.0, 1.0),
         "angle": (-360.0, 360.0),
     }
+    periods = {"angle": 180.0}  # an ellipse turned by 180 deg is the same ellipse
 
     def kappa_gamma(self, x, y, beta, geometry, params):
         x0, y0, m200, c200, eps, angle = batch_params(params, self.params)

@@ -20,7 +20,7 @@ import copy
 import sys
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -186,7 +186,7 @@ class BatchedUniformBound(_BatchedRejection, UniformBoundSampler):
 
     def _propose(self, m, rng):
         nc = self.ncdim
-        bound = self.bound
+        bound, (lo, hi) = _unwrapped(self.bound)
         if type(bound) is dynesty.bounding.MultiEllipsoid:
             probs = np.exp(bound.logvol_ells - bound.logvol)
             idx = np.minimum(np.searchsorted(np.cumsum(probs), rng.random(m)), probs.size - 1)
@@ -196,7 +196,7 @@ class BatchedUniformBound(_BatchedRejection, UniformBoundSampler):
             for a in np.unique(idx):  # one matrix product per ellipsoid
                 sel = idx == a
                 x[sel] = bound.ctrs[a] + z[sel] @ bound.ells[a].axes.T
-            x = x[np.all((x > 0.0) & (x < 1.0), axis=1)]  # before the costlier overlap count
+            x = x[np.all((x > lo) & (x < hi), axis=1)]  # before the costlier overlap count
             n_in = np.zeros(len(x))
             for a in range(bound.nells):
                 d = x - bound.ctrs[a]
@@ -204,10 +204,24 @@ class BatchedUniformBound(_BatchedRejection, UniformBoundSampler):
             x = x[rng.random(len(x)) < 1.0 / np.maximum(n_in, 1.0)]  # 0 only by rounding
         else:
             x = np.asarray(bound.samples(m, rstate=rng)).reshape(m, nc)
-            x = x[np.all((x > 0.0) & (x < 1.0), axis=1)]
+            x = x[np.all((x > lo) & (x < hi), axis=1)]
+        if bound is not self.bound:  # from the periodic bound's window back into [0, 1)
+            x[:, self.bound.periodic] = np.mod(x[:, self.bound.periodic], 1.0)
         if nc < self.ndim:
             x = np.concatenate([x, rng.random((len(x), self.ndim - nc))], axis=1)
         return x
+
+
+def _unwrapped(bound) -> tuple[Any, tuple[np.ndarray | float, np.ndarray | float]]:
+    """The bound that draws the points and the open box they must fall in: a
+    :class:`~dynesty.bounding.PeriodicBound`'s wrapped bound, whose periodic coordinates live in
+    the window [lo, lo + 1) (the points to be taken modulo 1 after), or the bound itself and
+    the unit cube."""
+    if isinstance(bound, dynesty.bounding.PeriodicBound):
+        lo = np.zeros(bound.ndim)
+        lo[bound.periodic] = bound.lo
+        return bound.bound, (lo, lo + 1.0)
+    return bound, (0.0, 1.0)
 
 
 class BatchedRandomWalk(_SharesModel, RWalkSampler):
@@ -392,8 +406,12 @@ def run_nested(
     checkpoint_tag: str = "",
     resume: bool = False,
     progress: bool | None = None,
+    periodic: Sequence[int] = (),
 ) -> NestedRun:
     """Run static or dynamic nested sampling and collect the results.
+
+    ``periodic``: the unit-cube coordinates that wrap (u = 0 and 1 the same point; dynesty's
+    ``periodic``: its bounds are built across the seam and walks step over it).
 
     Checkpoints are signed with this user's key and ``checkpoint_tag`` (what the fit is), and a
     checkpoint is unpickled on resume only if its signature verifies
@@ -415,6 +433,8 @@ def run_nested(
     every = spec.checkpoint_every
     t0 = time.process_time()
     kwargs = _sampler_kwargs(spec, loglike, prior_transform)
+    if periodic:
+        kwargs["periodic"] = [int(i) for i in periodic]
     resumed = resume and ckpt is not None and Path(ckpt).exists()
     signed = signing(dynesty.utils, checkpoint_tag) if ckpt else contextlib.nullcontext()
     with warnings.catch_warnings(), dynesty_patches_installed(), signed:

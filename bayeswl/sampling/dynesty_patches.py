@@ -107,9 +107,13 @@ def draw_starts(sampler, loglstar: float) -> list | None:
     draws come in the same order from ``rstate``, so they are the same numbers; dynesty's check
     that every start lies in the bound (which updates the bound when one does not) runs for the
     queue at once. Where a start is outside or too near the edge, ``rstate`` is put back and
-    dynesty proposes the queue itself. Only for a :class:`~dynesty.bounding.MultiEllipsoid`.
+    dynesty proposes the queue itself. Only for a :class:`~dynesty.bounding.MultiEllipsoid`, bare or
+    wrapped in a :class:`~dynesty.bounding.PeriodicBound` (whose ``contains`` unwraps the point).
     """
     bound = sampler.bound
+    periodic = isinstance(bound, dynesty.bounding.PeriodicBound)
+    if periodic:  # its ellipsoids live on the window that puts the live points in one piece
+        bound = bound.bound
     if type(bound) is not dynesty.bounding.MultiEllipsoid or bound.need_centers:
         return None
     live = np.nonzero(sampler.live_logl > loglstar)[0]
@@ -125,7 +129,8 @@ def draw_starts(sampler, loglstar: float) -> list | None:
         draws[k] = rstate.random()
     ells = np.minimum(np.searchsorted(cum, draws), cum.size - 1)
     u = sampler.live_u[picks]
-    delt = u[:, None, : sampler.ncdim] - bound.ctrs[None, :, :]
+    u_fit = sampler.bound._unwrap(u[:, : sampler.ncdim]) if periodic else u[:, : sampler.ncdim]
+    delt = u_fit[:, None, :] - bound.ctrs[None, :, :]
     d2 = np.einsum("kai,aij,kaj->ka", delt, bound.ams, delt)
     if not np.all(np.min(d2, axis=1) < 1.0 - _CONTAINS_MARGIN):
         rstate.bit_generator.state = state

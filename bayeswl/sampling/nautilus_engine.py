@@ -25,7 +25,7 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,8 +51,10 @@ def run_nautilus(
     checkpoint_tag: str = "",
     resume: bool = False,
     progress: bool | None = None,
+    periodic: Sequence[int] = (),
 ) -> NestedRun:
-    """Sample the posterior and ln Z with nautilus; see the module docstring.
+    """Sample the posterior and ln Z with nautilus; see the module docstring. ``periodic``:
+    the unit-cube coordinates that wrap (nautilus' ``periodic``).
 
     ``checkpoint_tag`` is not needed: nautilus' checkpoint is HDF5 data, nothing is unpickled.
     """
@@ -67,7 +69,7 @@ def run_nautilus(
     resumed = resume and checkpoint_file is not None and Path(checkpoint_file).exists()
     if checkpoint_file is not None and not resumed:
         Path(checkpoint_file).unlink(missing_ok=True)
-    sampler = _new_sampler(cube_loglike, ndim, spec, checkpoint_file, resumed)
+    sampler = _new_sampler(cube_loglike, ndim, spec, checkpoint_file, resumed, periodic)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         sampler.run(
@@ -83,7 +85,12 @@ def run_nautilus(
 
 
 def _new_sampler(
-    cube_loglike, ndim: int, spec: SamplerSpec, checkpoint_file: str | Path | None, resumed: bool
+    cube_loglike,
+    ndim: int,
+    spec: SamplerSpec,
+    checkpoint_file: str | Path | None,
+    resumed: bool,
+    periodic: Sequence[int] = (),
 ) -> nautilus.Sampler:
     """A nautilus sampler on the unit cube, continuing ``checkpoint_file`` when ``resumed``."""
     try:
@@ -93,6 +100,7 @@ def _new_sampler(
             n_dim=ndim,
             n_live=spec.nlive,
             n_networks=spec.n_networks,
+            periodic=list(periodic) or None,
             vectorized=True,
             seed=spec.seed,
             filepath=None if checkpoint_file is None else str(checkpoint_file),
