@@ -92,7 +92,12 @@ def fit_catalogue(
     log_prior = space.log_prior(run.samples)
     est = estimates(run.samples, run.logwt, run.logl, log_prior)
     polished = polish_maximum(
-        loglike.batch, space.transform, run.samples_u, run.logl, run.weights()
+        loglike.batch,
+        space.transform,
+        run.samples_u,
+        run.logl,
+        run.weights(),
+        periodic=space.periodic_columns(),
     )
     est["ml_polished"] = polished.theta
     evidence = corrected_evidence(run.logz, run.logzerr, space, volume)

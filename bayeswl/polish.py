@@ -16,7 +16,7 @@ callables only, nothing of samplers or files.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,6 +46,7 @@ def polish_maximum(
     maxfev: int | None = None,
     xatol: float = 1e-3,
     fatol: float = 1e-6,
+    periodic: Sequence[int] = (),
 ) -> Polished:
     """Maximise ``loglike(transform(u))`` over u ∈ [0, 1]^D from the best samples.
 
@@ -55,6 +56,9 @@ def polish_maximum(
     at most (default 1000 D: Nelder–Mead's calls grow ~D², and a fixed 3,000 stopped 12-parameter
     fits 0.01-0.5 short of their maximum in ln L, positions up to 2.4σ off; 1000 D reached the
     maximum that 30,000 calls per start find, to the last digit, in the three Fig. 6 fits tried).
+    ``periodic``: unit-cube coordinates that wrap (u = 0 and 1 the same point, as the sampler
+    treats them): the search steps over the seam, and the whitening measures their spread about
+    the best sample, so a posterior on the seam does not look a whole period wide.
     """
     order = np.argsort(-logl, kind="stable")
     starts = []
@@ -65,12 +69,19 @@ def polish_maximum(
             break
     d = samples_u.shape[1]
     maxfev = 1000 * d if maxfev is None else maxfev
-    scale = _whitening(samples_u, weights)
+    wrap = np.asarray(periodic, dtype=int)
+    scale = _whitening(_unwrapped_about(samples_u, starts[0], wrap), weights)
     nfev = 0
     converged = True
 
-    def objective(z, u0):
+    def point(z, u0):
         u = u0 + scale @ z
+        if wrap.size:
+            u[wrap] = np.mod(u[wrap], 1.0)
+        return u
+
+    def objective(z, u0):
+        u = point(z, u0)
         if not (u.min() >= 0.0 and u.max() <= 1.0):  # outside the cube (or NaN)
             return _WORST
         v = loglike(transform(u[None, :]))[0]
@@ -90,7 +101,7 @@ def polish_maximum(
         nfev += int(r.nfev)
         converged &= bool(r.success)
         if r.fun < best:
-            best_u, best = u0 + scale @ r.x, float(r.fun)
+            best_u, best = point(r.x, u0), float(r.fun)
     theta = transform(best_u[None, :])[0]
     return Polished(
         theta=theta,
@@ -99,6 +110,17 @@ def polish_maximum(
         nfev=nfev,
         converged=converged,
     )
+
+
+def _unwrapped_about(samples_u: np.ndarray, centre: np.ndarray, wrap: np.ndarray) -> np.ndarray:
+    """The samples with their periodic coordinates ``wrap`` moved by whole periods to within ½
+    of ``centre``'s (the others as they are)."""
+    if not wrap.size:
+        return samples_u
+    out = samples_u.copy()
+    c = centre[wrap]
+    out[:, wrap] = c + np.mod(samples_u[:, wrap] - c + 0.5, 1.0) - 0.5
+    return out
 
 
 def _whitening(samples_u: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -654,3 +654,29 @@ def test_a_periodic_coordinate_keeps_a_mode_on_its_seam_whole(sample):
     wrapped = np.mod(u0 + 0.5, 1.0) - 0.5
     sd_vm = stats.vonmises(kappa=like.kappa, scale=1 / (2 * np.pi)).std()
     assert abs(np.sqrt(w @ wrapped**2) / sd_vm - 1) < 3.5 * np.sqrt(1 / (2 * ess))
+
+
+def test_the_ml_polish_steps_over_a_periodic_seam():
+    """A maximum just past the seam (u₀ = 0.002) from samples whose best lie on the other side
+    (u₀ ≈ 0.997): with the coordinate periodic the polish reaches the maximum (ln L = 0 there,
+    u₀ = 0.002 to 1e-5); treated as a wall it cannot."""
+    from bayeswl.polish import polish_maximum
+
+    centre = np.array([0.002, 0.5])
+
+    def loglike(v):
+        d = np.mod(v[:, 0] - centre[0] + 0.5, 1.0) - 0.5
+        return -0.5 * (d / 0.01) ** 2 - 0.5 * ((v[:, 1] - centre[1]) / 0.05) ** 2
+
+    rng = np.random.default_rng(9)
+    u = np.column_stack([np.mod(centre[0] + rng.normal(0, 0.01, 400), 1.0),
+                         centre[1] + rng.normal(0, 0.05, 400)])  # fmt: skip
+    u = u[loglike(u) < -0.5]  # the best samples are the three below the seam
+    u[:3] = [[0.998, 0.5], [0.997, 0.5], [0.996, 0.5]]
+    logl = loglike(u)
+    weights = np.full(len(u), 1.0 / len(u))
+    wrapped = polish_maximum(loglike, lambda x: x, u, logl, weights, periodic=[0])
+    assert wrapped.logl > -1e-6
+    assert abs(np.mod(wrapped.theta[0] - centre[0] + 0.5, 1.0) - 0.5) < 1e-5
+    walled = polish_maximum(loglike, lambda x: x, u, logl, weights)
+    assert walled.logl < -0.01
