@@ -60,13 +60,7 @@ def polish_maximum(
     treats them): the search steps over the seam, and the whitening measures their spread about
     the best sample, so a posterior on the seam does not look a whole period wide.
     """
-    order = np.argsort(-logl, kind="stable")
-    starts = []
-    for i in order:
-        if not any(np.array_equal(samples_u[i], s) for s in starts):
-            starts.append(samples_u[i])
-        if len(starts) == n_start:
-            break
+    starts = _best_distinct(samples_u, logl, n_start)
     d = samples_u.shape[1]
     maxfev = 1000 * d if maxfev is None else maxfev
     wrap = np.asarray(periodic, dtype=int)
@@ -88,7 +82,7 @@ def polish_maximum(
         return -v if np.isfinite(v) else _WORST
 
     simplex = np.vstack([np.zeros(d), np.eye(d)])
-    best_u, best = starts[0], -float(logl[order[0]])
+    best_u, best = starts[0], -float(np.nanmax(logl))
     for u0 in starts:
         r = minimize(
             objective,
@@ -106,10 +100,21 @@ def polish_maximum(
     return Polished(
         theta=theta,
         logl=-best,
-        logl_start=float(logl[order[0]]),
+        logl_start=float(np.nanmax(logl)),
         nfev=nfev,
         converged=converged,
     )
+
+
+def _best_distinct(samples_u: np.ndarray, logl: np.ndarray, n: int) -> list[np.ndarray]:
+    """The ``n`` samples of highest ln L with distinct coordinates, best first."""
+    starts: list[np.ndarray] = []
+    for i in np.argsort(-logl, kind="stable"):
+        if not any(np.array_equal(samples_u[i], s) for s in starts):
+            starts.append(samples_u[i])
+        if len(starts) == n:
+            break
+    return starts
 
 
 def _unwrapped_about(samples_u: np.ndarray, centre: np.ndarray, wrap: np.ndarray) -> np.ndarray:
