@@ -7,6 +7,8 @@ posterior (highest ln L + ln π), posterior mean, median, standard deviation, an
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 ESTIMATORS = ("ml", "ml_polished", "map", "mean", "median")
@@ -41,11 +43,39 @@ def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np
     return np.interp(q, cdf, xs)
 
 
+def circular_unwrap(
+    x: np.ndarray, w: np.ndarray, lo: float, period: float
+) -> tuple[float, np.ndarray]:
+    """The weighted circular mean of ``x`` (a quantity of ``period``, e.g. an ellipse's angle of
+    period 180°), in [lo, lo + period), and ``x`` moved by whole periods to within half a period
+    of it (so that a posterior across the seam lo ≡ lo + period is one piece)."""
+    phase = 2.0 * np.pi * (x - lo) / period
+    centre = np.arctan2(w @ np.sin(phase), w @ np.cos(phase))
+    mean = lo + period * np.mod(centre / (2.0 * np.pi), 1.0)
+    return float(mean), mean + np.mod(x - mean + 0.5 * period, period) - 0.5 * period
+
+
 def estimates(
-    samples: np.ndarray, logwt: np.ndarray, logl: np.ndarray, log_prior: np.ndarray
+    samples: np.ndarray,
+    logwt: np.ndarray,
+    logl: np.ndarray,
+    log_prior: np.ndarray,
+    periods: Mapping[int, tuple[float, float]] | None = None,
 ) -> dict[str, np.ndarray]:
-    """All estimates per parameter: keys ml, map, mean, median, std (D,), ci68, ci95 (D, 2)."""
+    """All estimates per parameter: keys ml, map, mean, median, std (D,), ci68, ci95 (D, 2).
+
+    ``periods``: column → (lo, period) of periodic parameters (``ModelSpace.periodic_ranges``).
+    Their mean is the circular mean (in [lo, lo + period)); std, median and intervals are those
+    of the samples unwrapped about it (:func:`circular_unwrap`), so an interval may reach half a
+    period beyond the prior's range (an angle's [170°, 195°] is 170° … 15°); the median is
+    wrapped back into the range.
+    """
     w = normalised_weights(logwt)
+    if periods:
+        samples = samples.copy()
+        centres = {}
+        for j, (lo, period) in periods.items():
+            centres[j], samples[:, j] = circular_unwrap(samples[:, j], w, lo, period)
     mean, std = weighted_mean_std(samples, w)
     d = samples.shape[1]
     med = np.array([weighted_quantile(samples[:, j], w, 0.5) for j in range(d)])
@@ -56,9 +86,13 @@ def estimates(
         [weighted_quantile(samples[:, j], w, central_quantiles(0.95)) for j in range(d)]
     ).reshape(d, 2)
     post = np.where(np.isfinite(log_prior), logl + log_prior, -np.inf)
+    ml, mp = samples[int(np.argmax(logl))].copy(), samples[int(np.argmax(post))].copy()
+    for j, (lo, period) in (periods or {}).items():
+        mean[j] = centres[j]
+        med[j], ml[j], mp[j] = (lo + np.mod(v - lo, period) for v in (med[j], ml[j], mp[j]))
     return {
-        "ml": samples[int(np.argmax(logl))],
-        "map": samples[int(np.argmax(post))],
+        "ml": ml,
+        "map": mp,
         "mean": mean,
         "median": med,
         "std": std,

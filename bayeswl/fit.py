@@ -90,7 +90,7 @@ def fit_catalogue(
     ckpt = _checkpoint_path(out, settings.engine)
     run = _sample(model, space, loglike, settings, ckpt, resume=resume, progress=progress)
     log_prior = space.log_prior(run.samples)
-    est = estimates(run.samples, run.logwt, run.logl, log_prior)
+    est = estimates(run.samples, run.logwt, run.logl, log_prior, space.periodic_ranges())
     polished = polish_maximum(
         loglike.batch,
         space.transform,

@@ -149,12 +149,17 @@ class ModelSpace:
         return {t[len(prefix) :]: float(v) for t, v in self._fixed if t.startswith(prefix)}
 
     def periodic_columns(self) -> list[int]:
+        """The columns of :meth:`periodic_ranges`."""
+        return list(self.periodic_ranges())
+
+    def periodic_ranges(self) -> dict[int, tuple[float, float]]:
         """The columns whose unit-cube coordinate is periodic: a parameter on which its
         profile's κ and γ depend periodically (:attr:`HaloProfile.periods`) with a plain uniform
         prior spanning a whole number of periods, so that u → 0 and u → 1 are the same lens
         (``angle: uniform(0, 180)`` of an SIE or PE-NFW). The sampler then wraps that coordinate
-        instead of treating u = 0 and 1 as walls."""
-        cols = []
+        instead of treating u = 0 and 1 as walls. Column → (the prior's lower end, the
+        period)."""
+        cols = {}
         for h, prof in zip(self.config.halos, self.profiles, strict=True):
             for pname, period in prof.periods.items():
                 prior = h.priors.get(pname)
@@ -162,7 +167,7 @@ class ModelSpace:
                     continue
                 turns = (prior.hi - prior.lo) / period
                 if round(turns) >= 1 and abs(turns - round(turns)) < 1e-9:
-                    cols.append(self.names.index(f"{h.name}.{pname}"))
+                    cols[self.names.index(f"{h.name}.{pname}")] = (prior.lo, period)
         return cols
 
     def free_columns(self, keys: list[str]) -> np.ndarray | None:

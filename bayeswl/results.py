@@ -80,7 +80,7 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("estimates/ml", "dataset", "(D,) maximum-likelihood sample"),
     ("estimates/ml_polished", "dataset", "(D,) ML sample polished by Nelder-Mead in the prior"),
     ("estimates/map", "dataset", "(D,) maximum-posterior sample"),
-    ("estimates/mean", "dataset", "(D,) posterior mean"),
+    ("estimates/mean", "dataset", "(D,) posterior mean (circular for a periodic angle)"),
     ("estimates/median", "dataset", "(D,) posterior median"),
     ("estimates/std", "dataset", "(D,) posterior standard deviation"),
     ("estimates/ci68", "dataset", "(D, 2) central 68% credible interval"),

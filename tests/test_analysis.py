@@ -80,6 +80,39 @@ def test_weighted_mean_std_is_numpys_weighted_moments():
     assert weighted_mean_std(np.full(4, 2.5), np.full(4, 0.25))[1] == 0.0  # no sqrt of -0
 
 
+def test_a_periodic_angle_is_summarised_about_its_circular_mean():
+    """Draws of a von Mises angle of period 180° centred at 2° (σ ≈ 5°) in [0, 180): with the
+    column declared periodic the mean is the circular mean (2° within its error), the σ and
+    the 95% interval those of the distribution (scipy's von Mises: σ, 2.5% and 97.5% points,
+    the interval reaching below 0°), the median and the ML point in [0, 180); undeclared, the
+    mean falls near 90° (what the linear summary gives); other columns are untouched."""
+    from scipy import stats
+
+    from bayeswl.estimators import estimates
+
+    kappa = 1.0 / np.deg2rad(2 * 5.0) ** 2  # σ of the doubled angle 10°
+    vm = stats.vonmises(kappa=kappa, loc=np.deg2rad(4.0))  # the doubled angle, radians
+    rng = np.random.default_rng(8)
+    angle = np.mod(np.rad2deg(vm.rvs(size=40_000, random_state=rng)) / 2, 180.0)
+    other = rng.normal(3.0, 1.0, angle.size)
+    samples = np.column_stack([other, angle])
+    logwt = np.zeros(angle.size)
+    logl = -0.5 * ((np.mod(angle - 2 + 90, 180) - 90) / 5) ** 2
+    circ = estimates(samples, logwt, logl, np.zeros(angle.size), {1: (0.0, 180.0)})
+    lin = estimates(samples, logwt, logl, np.zeros(angle.size))
+    sd = np.rad2deg(vm.std()) / 2
+    assert circ["mean"][1] == pytest.approx(2.0, abs=4 * sd / np.sqrt(angle.size))
+    assert circ["std"][1] == pytest.approx(sd, rel=0.02)
+    lo, hi = np.rad2deg(vm.ppf([0.025, 0.975])) / 2
+    assert circ["ci95"][1] == pytest.approx([lo, hi], abs=0.3)
+    assert circ["ci95"][1][0] < 0.0
+    assert 0.0 <= circ["median"][1] < 180.0 and 0.0 <= circ["ml"][1] < 180.0
+    assert 60.0 < lin["mean"][1] < 120.0
+    for key in ("mean", "std", "median", "ml", "map"):
+        assert circ[key][0] == lin[key][0]
+    assert np.array_equal(circ["ci95"][0], lin["ci95"][0])
+
+
 def test_radial_tangential_conventions():
     truth = {"main": {"x": 0.0, "y": 0.0}, "sub1": {"x": 0.0, "y": 49.0}}
     er = radial_unit_vectors(truth)
