@@ -634,17 +634,23 @@ class SeamMode:
         return float(np.log(i0e(self.kappa)) + np.log(np.sqrt(2 * np.pi) * self.sigma))
 
 
-@pytest.mark.parametrize("sample", ["rwalk", "unif"])
+@pytest.mark.parametrize("sample", ["rwalk", "unif", "nautilus"])
 def test_a_periodic_coordinate_keeps_a_mode_on_its_seam_whole(sample):
-    """With ``periodic=[0]`` the batched samplers bound and walk across u₀ = 0 ≡ 1: ln Z within
-    3 logzerr of the closed form, half the posterior on each side of the seam and the wrapped
-    coordinate's σ the von Mises one, each within 3.5σ of its sampling error from the weights'
-    effective sample size. (Without ``periodic``, walks cannot cross the seam and the two halves'
+    """With ``periodic=[0]`` the batched samplers and nautilus bound and walk across u₀ = 0 ≡ 1:
+    ln Z within 3 logzerr of the closed form, half the posterior on each side of the seam and
+    the wrapped coordinate's σ the von Mises one, each within 3.5σ of its sampling error from
+    the weights' effective sample size. (Without ``periodic``, walks cannot cross the seam and the two halves'
     shares drift apart: 0.563 / 0.437 at this seed's rwalk, 4.4σ.)"""
     like = SeamMode()
     settings = {"nlive": 300, "sample": sample, "walks": 25, "queue_size": 30, "dlogz": 0.05,
                 "seed": 5}  # fmt: skip
-    run = run_nested(like, like.transform(), 2, settings, progress=False, periodic=[0])
+    if sample == "nautilus":
+        from bayeswl.sampling.nautilus_engine import run_nautilus
+
+        settings = {"engine": "nautilus", "nlive": 500, "n_eff": 3000, "seed": 1}
+        run = run_nautilus(like, like.transform(), 2, settings, progress=False, periodic=[0])
+    else:
+        run = run_nested(like, like.transform(), 2, settings, progress=False, periodic=[0])
     assert abs(run.logz - like.logz) < EVIDENCE_SIGMAS * run.logzerr
     w = run.weights()
     ess = 1.0 / np.sum(w * w)
