@@ -639,8 +639,8 @@ def test_a_periodic_coordinate_keeps_a_mode_on_its_seam_whole(sample):
     """With ``periodic=[0]`` the batched samplers and nautilus bound and walk across u₀ = 0 ≡ 1:
     ln Z within 3 logzerr of the closed form, half the posterior on each side of the seam and
     the wrapped coordinate's σ the von Mises one, each within 3.5σ of its sampling error from
-    the weights' effective sample size. (Without ``periodic``, walks cannot cross the seam and the two halves'
-    shares drift apart: 0.563 / 0.437 at this seed's rwalk, 4.4σ.)"""
+    the weights' effective sample size. (Without ``periodic``, walks cannot cross the seam and
+    the two halves' shares drift apart: 0.563 / 0.437 at this seed's rwalk, 4.4σ.)"""
     like = SeamMode()
     settings = {"nlive": 300, "sample": sample, "walks": 25, "queue_size": 30, "dlogz": 0.05,
                 "seed": 5}  # fmt: skip
