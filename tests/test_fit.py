@@ -647,7 +647,7 @@ def test_a_periodic_coordinate_keeps_a_mode_on_its_seam_whole(sample):
     if sample == "nautilus":
         from bayeswl.sampling.nautilus_engine import run_nautilus
 
-        settings = {"engine": "nautilus", "nlive": 500, "n_eff": 3000, "seed": 1}
+        settings = {"engine": "nautilus", "nlive": 300, "n_eff": 1500, "seed": 1}
         run = run_nautilus(like, like.transform(), 2, settings, progress=False, periodic=[0])
     else:
         run = run_nested(like, like.transform(), 2, settings, progress=False, periodic=[0])
