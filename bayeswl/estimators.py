@@ -43,6 +43,11 @@ def weighted_quantile(x: np.ndarray, w: np.ndarray, q: np.ndarray | float) -> np
     return np.interp(q, cdf, xs)
 
 
+def unwrapped_about(x: np.ndarray, centre, period: float) -> np.ndarray:
+    """``x`` moved by whole periods to within half a ``period`` of ``centre``."""
+    return centre + np.mod(x - centre + 0.5 * period, period) - 0.5 * period
+
+
 def circular_unwrap(
     x: np.ndarray, w: np.ndarray, lo: float, period: float
 ) -> tuple[float, np.ndarray]:
@@ -52,7 +57,7 @@ def circular_unwrap(
     phase = 2.0 * np.pi * (x - lo) / period
     centre = np.arctan2(w @ np.sin(phase), w @ np.cos(phase))
     mean = lo + period * np.mod(centre / (2.0 * np.pi), 1.0)
-    return float(mean), mean + np.mod(x - mean + 0.5 * period, period) - 0.5 * period
+    return float(mean), unwrapped_about(x, mean, period)
 
 
 def estimates(

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from .estimators import unwrapped_about
+
 #: a stand-in for −ln L = +∞ that Nelder–Mead can compare
 _WORST = 1e300
 
@@ -123,8 +125,7 @@ def _unwrapped_about(samples_u: np.ndarray, centre: np.ndarray, wrap: np.ndarray
     if not wrap.size:
         return samples_u
     out = samples_u.copy()
-    c = centre[wrap]
-    out[:, wrap] = c + np.mod(samples_u[:, wrap] - c + 0.5, 1.0) - 0.5
+    out[:, wrap] = unwrapped_about(samples_u[:, wrap], centre[wrap], 1.0)
     return out
 
 
