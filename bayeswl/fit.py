@@ -102,6 +102,9 @@ def fit_catalogue(
     est["ml_polished"] = polished.theta
     evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
     attrs = _fit_attrs(model, table, loglike, run, evidence, polished)
+    attrs["periodic_json"] = json.dumps(
+        {space.names[j]: list(r) for j, r in space.periodic_ranges().items()}
+    )
     draws = posterior_draws(run.samples, run.weights(), settings.seed)
     diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
     attrs["shear_profile_json"] = json.dumps(diag["profile"])

@@ -70,6 +70,12 @@ SCHEMA: tuple[tuple[str, str, str], ...] = (
     ("logl_max_polished", "attr", "ln L at ml_polished (>= logl_max_sampled)"),
     ("polish_nfev", "attr", "likelihood calls of the Nelder-Mead polish"),
     ("polish_converged", "attr", "every polish start met its tolerances within 1000 D calls"),
+    (
+        "periodic_json",
+        "attr",
+        "JSON {parameter: [lo, period]} of the periodic parameters (an angle of an SIE or "
+        "PE-NFW with a prior spanning whole half turns: [0, 180] degrees); {} if none",
+    ),
     ("param_names", "dataset", "(D,) names halo.param of the free parameters"),
     ("samples/params", "dataset", "(n, D) dead + final live points, physical units"),
     ("samples/u", "dataset", "(n, D) the same in the unit cube"),
@@ -150,6 +156,13 @@ class FitResult:
     def weights(self) -> np.ndarray:
         return normalised_weights(self.samples["logwt"])
 
+    def periodic_ranges(self) -> dict[str, tuple[float, float]]:
+        """Parameter → (the prior's lower end, the period) of the fit's periodic parameters
+        (``ModelSpace.periodic_ranges`` by name; an SIE's ``angle``: (0, 180) degrees); empty for
+        files written before it was stored (``periodic_json``)."""
+        stored = json.loads(self.attrs.get("periodic_json", "{}") or "{}")
+        return {name: (float(lo), float(period)) for name, (lo, period) in stored.items()}
+
     def effective_sample_size(self) -> float:
         """Kish's ESS of the importance weights, (Σw)²/Σw²."""
         w = self.weights()
@@ -160,14 +173,26 @@ class FitResult:
         ``n_draws`` equal-weight draws (default: the weights' effective sample size, so draws
         are not mostly repeats), ln L in ``sample_stats``; the truth, units and the model in
         the tree's attributes (JSON strings). With ``catalogue`` (the fitted table), its
-        galaxies' x, y [arcsec] and observed e1, e2 go in ``observed_data`` (dim ``galaxy``)."""
+        galaxies' x, y [arcsec] and observed e1, e2 go in ``observed_data`` (dim ``galaxy``).
+
+        A periodic parameter (:meth:`periodic_ranges`) has its draws moved by whole periods to
+        within half a period of their circular mean, so that arviz's linear summaries of them
+        are the circular ones bayeswl's estimates give (a draw may then lie up to half a period
+        outside the prior's range: an angle of 178° ± 5° reads 172°…184°, not 2° and 176°)."""
         from arviz_base import from_dict
 
-        from .estimators import equal_weight_indices
+        from .estimators import circular_unwrap, equal_weight_indices
 
         n = int(round(self.effective_sample_size())) if n_draws is None else int(n_draws)
         idx = equal_weight_indices(self.samples["logwt"], seed, max(n, 1))
         draws = self.samples["params"][idx]
+        periodic = self.periodic_ranges()
+        if periodic:
+            draws = draws.copy()
+            flat = np.full(len(idx), 1.0 / len(idx))
+            for name, (lo, period) in periodic.items():
+                j = self.param_names.index(name)
+                draws[:, j] = circular_unwrap(draws[:, j], flat, lo, period)[1]
         post = {nm: draws[None, :, j] for j, nm in enumerate(self.param_names)}
         groups = {"posterior": post, "sample_stats": {"lnL": self.samples["logl"][idx][None, :]}}
         dims = None
@@ -188,6 +213,7 @@ class FitResult:
                 "model_name": str(self.attrs.get("model_name", "")),
                 "logz": float(self.logz),
                 "logzerr": float(self.logzerr),
+                "periodic_json": json.dumps(periodic),
             }
         )
         if self.sky is not None:

@@ -113,6 +113,40 @@ def test_a_periodic_angle_is_summarised_about_its_circular_mean():
     assert np.array_equal(circ["ci95"][0], lin["ci95"][0])
 
 
+def test_arviz_summarises_a_periodic_angle_about_its_circular_mean():
+    """The same von Mises angle on the 0°/180° seam as a result file's posterior: arviz's own
+    summary of ``to_arviz`` gives the circular mean (2° within its error) and scipy's σ when
+    the result declares the angle periodic, and the linear mean near 90° of a file that
+    does not (written before ``periodic_json``); the other column is the same either way."""
+    import arviz as az
+    from scipy import stats
+
+    from bayeswl.results import FitResult
+
+    kappa = 1.0 / np.deg2rad(2 * 5.0) ** 2
+    vm = stats.vonmises(kappa=kappa, loc=np.deg2rad(4.0))
+    rng = np.random.default_rng(9)
+    angle = np.mod(np.rad2deg(vm.rvs(size=20_000, random_state=rng)) / 2, 180.0)
+    params = np.column_stack([rng.normal(3.0, 1.0, angle.size), angle])
+    n = angle.size
+
+    def result(attrs):
+        samples = {"params": params, "logwt": np.zeros(n), "logl": np.zeros(n)}
+        return FitResult(attrs={"logz": 0.0, "logzerr": 0.1, **attrs},
+                         param_names=["main.x", "main.angle"], samples=samples,
+                         estimates={}, truth=np.array([3.0, 2.0]))  # fmt: skip
+
+    circ = result({"periodic_json": json.dumps({"main.angle": [0.0, 180.0]})})
+    assert circ.periodic_ranges() == {"main.angle": (0.0, 180.0)}
+    s_circ = az.summary(circ.to_arviz(seed=0), kind="stats")
+    s_lin = az.summary(result({}).to_arviz(seed=0), kind="stats")
+    sd = np.rad2deg(vm.std()) / 2
+    assert float(s_circ.loc["main.angle", "mean"]) == pytest.approx(2.0, abs=4 * sd / np.sqrt(n))
+    assert float(s_circ.loc["main.angle", "sd"]) == pytest.approx(sd, rel=0.03)
+    assert 60.0 < float(s_lin.loc["main.angle", "mean"]) < 120.0
+    assert float(s_circ.loc["main.x", "mean"]) == float(s_lin.loc["main.x", "mean"])
+
+
 def test_radial_tangential_conventions():
     truth = {"main": {"x": 0.0, "y": 0.0}, "sub1": {"x": 0.0, "y": 49.0}}
     er = radial_unit_vectors(truth)

@@ -598,6 +598,16 @@ def test_periodic_columns_are_full_turns_of_a_declared_period():
     assert ModelSpace(load_model(REPO / "models/nfw_main_sub.yaml")).periodic_columns() == []
 
 
+def test_a_fit_records_its_periodic_parameters_for_readers(make_field, noisefree_fit):
+    """The result names the periodic columns the sampler wrapped (so that ``to_arviz`` can
+    summarise them circularly): the SIE's angle over its whole half turn, none for NFWs."""
+    cat = simulate(make_field(), 0)
+    res = fit_catalogue(cat, load_model(REPO / "models/sie_main_sub.yaml"), nlive=20,
+                        progress=False, check_truth=False)  # fmt: skip
+    assert res.periodic_ranges() == {"main.angle": (0.0, 180.0)}
+    assert noisefree_fit.periodic_ranges() == {}
+
+
 class SeamMode:
     """ln L = κ (cos 2πu₀ − 1) − (u₁ − ½)²/(2·0.05²) on the unit cube (identity transform): a von
     Mises mode on the seam u₀ = 0 ≡ 1 of a periodic coordinate. ln Z = ln(I₀(κ) e^{−κ}) +
