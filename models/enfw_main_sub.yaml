@@ -29,7 +29,7 @@ likelihood:
   exclude_members: false
 sampler:
   method: static
-  nlive: 300            # 200 cuts long tails; 300 is as calibrated as 500 (docs/calibration.md)
+  nlive: 600            # 300 leaves posteriors 1-5% narrow on the paper range (docs/calibration.md)
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
   walks: 25             # steps per new live point (docs/calibration.md)

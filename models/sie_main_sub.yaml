@@ -31,7 +31,7 @@ sampler:
   nlive: 200
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 25             # steps per new live point; as calibrated as 40 (docs/calibration.md)
+  walks: 100            # steps per new live point; 25 leaves posteriors ~2% narrow (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 40        # walks advanced together, one batched likelihood call per step
   dlogz: 0.5            # stop when the live points could raise ln Z by < 0.5 (docs/calibration.md)

@@ -11,4 +11,6 @@ mass_ratio: 0.1
 realisations: 3
 models: [../models/nfw_main_sub.yaml, ../models/nfw_main.yaml]
 recentre_priors: true
-sampler: {nlive: 60}
+# a quick illustration, not the calibrated settings: fewer live points and walks than the
+# models ship (docs/calibration.md), so its errors are a few per cent narrow
+sampler: {nlive: 60, walks: 25}

@@ -11,3 +11,6 @@ calibration: {truths: prior}
 configs: {intrinsic: {}}
 realisations: 200
 models: [../models/enfw_main_sub.yaml]
+# 300 live points, the setting its results in docs/calibration.md were measured at (the model
+# ships 600 since 2026-12-24, later); delete the next line to calibrate the shipped setting.
+sampler: {nlive: 300}

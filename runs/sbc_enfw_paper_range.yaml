@@ -17,3 +17,6 @@ model_overrides:
   halos:
     main: {m200: uniform(1e14, 8e14)}
     sub1: {m200: uniform(1e13, 8e13)}
+# 300 live points, the setting its results in docs/calibration.md were measured at (the model
+# ships 600 since 2026-12-24, later); delete the next line to calibrate the shipped setting.
+sampler: {nlive: 300}

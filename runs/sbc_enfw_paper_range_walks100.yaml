@@ -14,4 +14,4 @@ model_overrides:
   halos:
     main: {m200: uniform(1e14, 8e14)}
     sub1: {m200: uniform(1e13, 8e13)}
-  sampler: {walks: 100}
+  sampler: {walks: 100, nlive: 300}   # nlive: the shipped setting of the day (now 600)

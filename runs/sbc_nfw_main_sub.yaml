@@ -10,3 +10,6 @@ calibration: {truths: prior}
 configs: {intrinsic: {}}
 realisations: 200
 models: [../models/nfw_main_sub.yaml]
+# 25 walks, the setting its results in docs/calibration.md were measured at (the model ships
+# 100 since 2026-12-24, later); delete the next line to calibrate the shipped setting instead.
+sampler: {walks: 25}

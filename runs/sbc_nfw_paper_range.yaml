@@ -15,3 +15,6 @@ model_overrides:
     main: {m200: uniform(1e14, 8e14)}
     sub1: {m200: uniform(1e13, 8e13)}
   likelihood: {z_source: per_galaxy}
+# 25 walks, the setting its results in docs/calibration.md were measured at (the model ships
+# 100 since 2026-12-24, later); delete the next line to calibrate the shipped setting instead.
+sampler: {walks: 25}

@@ -183,7 +183,7 @@ masses: [3.0e14, 5.5e14, 8.0e14]
 mass_ratio: 0.3
 realisations: 2
 models: [{REPO}/models/nfw_main_sub.yaml, {REPO}/models/nfw_main.yaml]
-sampler: {{nlive: 20}}
+sampler: {{nlive: 20, walks: 25}}  # rendering, not calibration: the cheap walk
 """
 
 

@@ -34,7 +34,7 @@ masses: [4.0e14, 8.0e14]
 mass_ratio: 0.1
 realisations: 2
 models: [{REPO}/models/nfw_main_sub.yaml]
-sampler: {{nlive: 25}}
+sampler: {{nlive: 25, walks: 25}}  # plumbing, not calibration: the cheap walk
 """
 
 
@@ -87,7 +87,7 @@ def test_run_nlive_takes_a_queue_that_fits(tiny_run, tmp_path):
     (model,) = load_run(tiny_run).models.values()
     assert model.sampler.nlive == 25 and model.sampler.queue_size == 8
     bad = tmp_path / "bad.yaml"
-    bad.write_text(TINY.replace("sampler: {nlive: 25}", "sampler: {nlive: 25, queue_size: 30}"))
+    bad.write_text(TINY.replace("nlive: 25, walks: 25}", "nlive: 25, queue_size: 30}"))
     with pytest.raises(BayeswlInputError, match="queue_size 30 exceeds nlive 25"):
         load_run(bad)
 

@@ -324,6 +324,7 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
         (REPO / "models/nfw_main_sub.yaml")
         .read_text()
         .replace("checkpoint_every: 60", "checkpoint_every: 1.0")
+        .replace("walks: 100 ", "walks: 25 ")  # resume, not calibration: the cheap walk
     )
     model_path = tmp_path / "m.yaml"
     model_path.write_text(model_text)
