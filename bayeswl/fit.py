@@ -90,21 +90,20 @@ def fit_catalogue(
     ckpt = _checkpoint_path(out, settings.engine)
     run = _sample(model, space, loglike, settings, ckpt, resume=resume, progress=progress)
     log_prior = space.log_prior(run.samples)
-    est = estimates(run.samples, run.logwt, run.logl, log_prior, space.periodic_ranges())
+    periodic = space.periodic_ranges()
+    est = estimates(run.samples, run.logwt, run.logl, log_prior, periodic)
     polished = polish_maximum(
         loglike.batch,
         space.transform,
         run.samples_u,
         run.logl,
         run.weights(),
-        periodic=space.periodic_columns(),
+        periodic=list(periodic),
     )
     est["ml_polished"] = polished.theta
     evidence = corrected_evidence(run.logz, run.logzerr, space, volume)
     attrs = _fit_attrs(model, table, loglike, run, evidence, polished)
-    attrs["periodic_json"] = json.dumps(
-        {space.names[j]: list(r) for j, r in space.periodic_ranges().items()}
-    )
+    attrs["periodic_json"] = json.dumps({space.names[j]: list(r) for j, r in periodic.items()})
     draws = posterior_draws(run.samples, run.weights(), settings.seed)
     diag = fit_diagnostics(loglike, est["ml_polished"], attrs["ln_b_vs_no_lens"], draws)
     attrs["shear_profile_json"] = json.dumps(diag["profile"])
