@@ -11,6 +11,7 @@ from bayeswl.analysis.calibration import (
     prior_control,
     sbc_summary,
     sbc_verdict,
+    seed_noise_factor,
     split_by_statistic,
     variance_ratio,
 )
@@ -104,6 +105,31 @@ def test_mean_squared_z_is_one_for_calibrated_posteriors_of_any_width():
     assert abs(z["value"] - 1.0) < 3 * z["error"] and z["error"] < 0.5 * r["error"]
     z = mean_squared_z(mu, 0.8 * s, theta)
     assert abs(z["value"] - 1 / 0.64) < 3 * z["error"]
+
+
+def test_seed_noise_factor_is_what_noise_alone_does_to_mean_squared_z():
+    """Fits of exact posteriors N(μ, σ²) disturbed only by a sampler's noise: the mean off by
+    j σ z and the variance by a factor e^{2δw − 2δ²} (z, w standard normal; right on average).
+    The fit-by-fit statistic of an SBC then has the analytic expectation
+    (1 + j²) E[e^{−2δw + 2δ²}] = (1 + j²) e^{4δ²}; the factor,
+    estimated from the seeds alone (no truth), gives it, and so does mean_squared_z of the same
+    fits against truths drawn from the exact posteriors. Without noise it is 1 exactly."""
+    rng = np.random.default_rng(31)
+    n_cat, n_seeds, j, delta = 4000, 5, 0.3, 0.1
+    sigma = np.exp(rng.uniform(np.log(0.1), np.log(10.0), (n_cat, 1, 2)))
+    mu = rng.standard_normal((n_cat, 1, 2))
+    means = mu + j * sigma * rng.standard_normal((n_cat, n_seeds, 2))
+    sds = sigma * np.exp(delta * rng.standard_normal((n_cat, n_seeds, 2)) - delta**2)
+    f = seed_noise_factor(means, sds)
+    want = (1 + j**2) * np.exp(4 * delta**2)
+    assert np.all(np.abs(f["F"] - want) < 3 * f["F_error"]) and np.all(f["F_error"] < 0.01)
+    assert np.allclose(f["j"], j, rtol=0.05) and np.allclose(f["sigma_scatter"], delta, rtol=0.1)
+    theta = mu[:, 0] + sigma[:, 0] * rng.standard_normal((n_cat, 2))
+    for d in range(2):
+        z = mean_squared_z(means[:, 0, d], sds[:, 0, d], theta[:, d])
+        assert abs(z["value"] - want) < 3 * z["error"]
+    exact = seed_noise_factor(np.repeat(mu, 3, axis=1), np.repeat(sigma, 3, axis=1))
+    assert np.all(exact["F"] == 1.0) and np.all(exact["j"] < 1e-12)
 
 
 def test_split_by_a_data_statistic_locates_a_local_narrowness():

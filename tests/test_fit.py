@@ -10,6 +10,7 @@ import time
 import h5py
 import numpy as np
 import pytest
+import yaml
 from scipy import stats
 
 from bayeswl.config import load_model, model_from_dict
@@ -320,14 +321,10 @@ def test_interrupted_fit_resumes(tmp_path, make_field):
     from bayeswl.catalogue import write_catalogue
 
     cat_path = write_catalogue(simulate(make_field(), 0), tmp_path / "cat.h5")
-    model_text = (
-        (REPO / "models/nfw_main_sub.yaml")
-        .read_text()
-        .replace("checkpoint_every: 60", "checkpoint_every: 1.0")
-        .replace("walks: 100 ", "walks: 25 ")  # resume, not calibration: the cheap walk
-    )
+    model = yaml.safe_load((REPO / "models/nfw_main_sub.yaml").read_text())
+    model["sampler"].update(checkpoint_every=1.0, walks=25)  # resume, not calibration
     model_path = tmp_path / "m.yaml"
-    model_path.write_text(model_text)
+    model_path.write_text(yaml.safe_dump(model))
     out = tmp_path / "fit.h5"
     cmd = [
         sys.executable,

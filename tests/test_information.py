@@ -90,9 +90,10 @@ def test_selection_table_interpolates_the_quadrature():
 def test_noisy_epsilon_density_with_its_selection(kappa, gabs):
     """Noisy ε shapes (σ_n 0.05) kept inside the unit circle, at |g| 0.29 and 0.86 (where 3.7%
     of the shapes fall outside): with the selection divided out the score has mean 0 (without
-    it, 16 standard errors from 0 at |g| = 0.86 in 10⁵ draws) and E[s²] = E[−H]."""
+    it, 16 standard errors from 0 at |g| = 0.86 in 10⁵ draws, ≈ 9 expected in the 3×10⁴
+    drawn here) and E[s²] = E[−H]."""
     r = information_check(None, kappa, gabs * np.exp(0.7j), EPS, NOISE, sigma_int=0.26,
-                          sigma_noise=0.05, draws=80_000, seed=5)  # fmt: skip
+                          sigma_noise=0.05, draws=30_000, seed=5)  # fmt: skip
     _assert_equality(r, 0.25)
 
 

@@ -147,6 +147,38 @@ def mean_squared_z(means: np.ndarray, sds: np.ndarray, truths: np.ndarray) -> di
     return {"value": float(z2.mean()), "error": float(z2.std(ddof=1) / math.sqrt(n)), "n": n}
 
 
+def seed_noise_factor(means: np.ndarray, sds: np.ndarray) -> dict:
+    """The value of :func:`mean_squared_z` that a sampler's run-to-run noise alone gives.
+
+    ``means`` and ``sds`` are posterior means and σ of the same catalogues fitted with S ≥ 3
+    sampler seeds each, shape (catalogues, S, D). A sampler right on average but noisy (mean
+    off the exact one by η, E[η²] = j² var; variance off by a factor 1 + ε, E[ε] = 0) gives a
+    fit (η² + var)/(var(1 + ε)) in expectation over the truth, ≈ (1 + j²)(1 + E[ε²]) > 1. With
+    the leave-one-out moments of the other seeds standing in for the exact posterior's, each fit
+    gives r_s = [(μ_s − μ̄_−s)² (S − 1)/S + v̄_−s] / v_s (the factor removes μ̄_−s's own noise;
+    v̄_−s is independent of v_s), unbiased for that expectation. Returned per parameter (arrays
+    of D): ``F`` (the mean of r over seeds and catalogues) and ``F_error`` (its error over
+    catalogues), ``j`` (the rms scatter of the mean in posterior σ) and ``sigma_scatter`` (the
+    rms relative scatter of σ). A sampler too narrow on every seed is not seen here."""
+    means, sds = np.asarray(means, float), np.asarray(sds, float)
+    n_cat, n_seeds = means.shape[:2]
+    if n_seeds < 3 or n_cat < 2:
+        raise ValueError(f"need >= 2 catalogues and >= 3 seeds each, got {means.shape[:2]}")
+    v = sds**2
+    loo_mean = (means.sum(axis=1, keepdims=True) - means) / (n_seeds - 1)
+    loo_var = (v.sum(axis=1, keepdims=True) - v) / (n_seeds - 1)
+    r = ((means - loo_mean) ** 2 * (n_seeds - 1) / n_seeds + loo_var) / v
+    per_catalogue = r.mean(axis=1)
+    j2 = means.var(axis=1, ddof=1) / v.mean(axis=1)
+    cv2 = sds.var(axis=1, ddof=1) / sds.mean(axis=1) ** 2
+    return {
+        "F": per_catalogue.mean(axis=0),
+        "F_error": per_catalogue.std(axis=0, ddof=1) / math.sqrt(n_cat),
+        "j": np.sqrt(j2.mean(axis=0)),
+        "sigma_scatter": np.sqrt(cv2.mean(axis=0)),
+    }
+
+
 def split_by_statistic(
     pits: np.ndarray,
     means: np.ndarray,
