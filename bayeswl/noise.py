@@ -269,9 +269,11 @@ def edge_radial_log_factor(rho):
 
 @njit(inline=True)
 def edge_node_exponent(rho, cos_phi, sin_phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
-    """(ln|det M(y)|, −|χ_s|²/(2σ_int²) − |χ_obs − y|²/(2σ_n²)) at the image shape y = χ(ε),
-    ε = ρ e^{iφ}: with :func:`edge_radial_log_factor`, the ln of the edge rule's integrand
-    p_I(y) N₂(χ_obs − y; σ_n) ρ |∂χ/∂ε| less :func:`edge_log_constant`."""
+    """(|det M(y)|, −|χ_s|²/(2σ_int²) − |χ_obs − y|²/(2σ_n²)) at the image shape y = χ(ε),
+    ε = ρ e^{iφ}: with :func:`edge_radial_log_factor`, ln|det M| + the exponent is the ln of
+    the edge rule's integrand p_I(y) N₂(χ_obs − y; σ_n) ρ |∂χ/∂ε| less
+    :func:`edge_log_constant` (the compiled rule multiplies by |det M| instead of adding its
+    logarithm: one logarithm fewer a node)."""
     r = 2.0 * rho / (1.0 + rho * rho)
     y1 = r * cos_phi
     y2 = r * sin_phi
@@ -279,7 +281,7 @@ def edge_node_exponent(rho, cos_phi, sin_phi, e1, e2, g1, g2, a, inv_2si2, inv_2
     d1 = e1 - y1
     d2 = e2 - y2
     expo = -(s1 * s1 + s2 * s2) * inv_2si2 - (d1 * d1 + d2 * d2) * inv_2sn2
-    return np.log(np.abs(m11 * m22 - m12 * m21)), expo
+    return np.abs(m11 * m22 - m12 * m21), expo
 
 
 def edge_node_log_integrand(rho, phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
@@ -288,10 +290,10 @@ def edge_node_log_integrand(rho, phi, e1, e2, g1, g2, a, inv_2si2, inv_2sn2):
     (numpy). The edge rule integrates over the image plane in ε, where p_I |∂χ/∂ε| is smooth
     up to the unit circle (|∂χ/∂ε| = 4(1 − ρ²)/(1 + ρ²)³); in χ it has a square-root edge that
     a rule in χ resolves badly at |g| ≳ 0.4."""
-    log_detm, expo = edge_node_exponent(
+    abs_detm, expo = edge_node_exponent(
         rho, np.cos(phi), np.sin(phi), e1, e2, g1, g2, a, inv_2si2, inv_2sn2
     )
-    return edge_radial_log_factor(rho) + log_detm + expo
+    return edge_radial_log_factor(rho) + np.log(abs_detm) + expo
 
 
 @njit(inline=True)
@@ -308,8 +310,30 @@ def mis_node(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n, image):
     (``image`` False: χ_s = √2 σ_int t) and the noise in the image plane pulled back through
     the lens (``image`` True: y = χ_obs + √2 σ_n t, χ_s = L⁻¹(y)), whose density in χ_s is
     q₂ = N₂(χ_obs − L(χ_s); σ_n)/|det M(L(χ_s))|. The node's value is ln[f/(q₁ + q₂)] less
-    constants, f the integrand (each proposal's e^{−t²} is the rule's weight function);
+    constants, f = q₁ n the integrand (each proposal's e^{−t²} is the rule's weight function);
     −OUTSIDE where χ_s or y leaves the unit disk."""
+    log_q1, log_n, abs_detm, out = mis_node_parts(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n,
+                                                  image)  # fmt: skip
+    val = log_q1 + log_n - _logaddexp(log_q1, log_n - np.log(abs_detm))
+    return val - OUTSIDE * out
+
+
+@njit(inline=True)
+def mis_node_value(log_q1, log_n, abs_detm, ref):
+    """e^{−ref} f/(q₁ + q₂) of one near-critical node from :func:`mis_node_parts`, in linear
+    space: f/(q₁ + q₂) = q₁n/(q₁ + n/|det M|) = 1/(1/n + 1/(q₁|det M|)). Two exponentials and no
+    logarithm (:func:`mis_node` takes two logarithms and two exponentials); ``ref`` keeps the
+    sum of a galaxy's nodes in range (the compiled rule falls back to :func:`mis_node` where it
+    is not)."""
+    return 1.0 / (math.exp(ref - log_n) + math.exp(ref - log_q1) / abs_detm)
+
+
+@njit(inline=True)
+def mis_node_parts(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n, image):
+    """(ln q₁, ln n, |det M|, outside) of one near-critical node (:func:`mis_node`): ln of the
+    source prior's Gaussian and of the noise N₂(χ_obs − y; σ_n) at the node (each with its
+    1/σ² but not its 1/(2π)), the de-lensing Jacobian at the image shape y, and whether χ_s or
+    y leaves the unit disk."""
     inv_si = 0.5 / (sigma_int * sigma_int)
     inv_sn = 0.5 / (sigma_n * sigma_n)
     if image:
@@ -325,14 +349,13 @@ def mis_node(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n, image):
         y1 = n1 / den
         y2 = n2 / den
         s1, s2, m11, m12, m21, m22 = delens_matrix(y1, y2, g1, g2, a)
-    log_detm = np.log(np.abs(m11 * m22 - m12 * m21))
+    abs_detm = np.abs(m11 * m22 - m12 * m21)
     log_q1 = -(x1 * x1 + x2 * x2) * inv_si - math.log(sigma_int * sigma_int)
     d1 = e1 - y1
     d2 = e2 - y2
     log_n = -(d1 * d1 + d2 * d2) * inv_sn - np.log(sigma_n * sigma_n)
-    val = log_q1 + log_n - _logaddexp(log_q1, log_n - log_detm)
     out = (x1 * x1 + x2 * x2 >= 1.0) | (y1 * y1 + y2 * y2 >= 1.0)
-    return val - OUTSIDE * out
+    return log_q1, log_n, abs_detm, out
 
 
 @njit(inline=True)

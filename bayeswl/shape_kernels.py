@@ -121,6 +121,7 @@ shape_loglike_exact = njit(_make_shape_kernel(True), fast=True)
 #: the Gauss–Hermite rules of :mod:`bayeswl.noise`, flat for the compiled kernel
 _GH_T = np.concatenate(noise.GH_NODES)
 _GH_LOGW = np.concatenate(noise.GH_LOGW)
+_GH_W = np.exp(_GH_LOGW)
 _GH_START = np.array([0, *np.cumsum(noise.ORDERS)[:-1]], dtype=np.int64)
 _GH_N = np.array(noise.ORDERS, dtype=np.int64)
 _GL_T = np.asarray(noise.GL_NODES)
@@ -153,17 +154,9 @@ def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, 
         sn = math.sqrt(sigma_n2)
         start = _GH_START[code - 3]
         stop = start + _GH_N[code - 3]
-        top, acc = -math.inf, 0.0
-        for image in (False, True):
-            for p in range(start, stop):
-                for q in range(start, stop):
-                    v = (
-                        _GH_LOGW[p]
-                        + _GH_LOGW[q]
-                        + noise.mis_node(_GH_T[p], _GH_T[q], e1, e2, g1, g2, a, si, sn, image)
-                    )
-                    top, acc = _online_lse(top, acc, v)
-        return _lse_value(top, acc) + noise.mis_log_constant(log_trunc)
+        return _critical_sum(e1, e2, g1, g2, a, si, sn, start, stop) + noise.mis_log_constant(
+            log_trunc
+        )
     if code == 3:  # the edge rule, in the image plane: a sum of products, one exp a node
         r_lo, r_hi, phi0, dphi = noise.edge_box(e1, e2, math.sqrt(sigma_n2))
         hr = 0.5 * (r_hi - r_lo)
@@ -179,10 +172,10 @@ def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, 
             radial = _GL_W[i] * math.exp(noise.edge_radial_log_factor(rho))
             part = 0.0
             for j in range(noise.EDGE_ORDER_PHI):
-                log_detm, expo = noise.edge_node_exponent(
+                abs_detm, expo = noise.edge_node_exponent(
                     rho, trig[0, j], trig[1, j], e1, e2, g1, g2, a, inv_si, inv_sn
                 )
-                part += _GL_PHI_W[j] * math.exp(log_detm + expo - ref)
+                part += _GL_PHI_W[j] * abs_detm * math.exp(expo - ref)
             acc += radial * part
         if not acc > 0.0:
             return -math.inf
@@ -198,6 +191,48 @@ def _quadrature_log_density(e1, e2, g1, g2, a, sigma_int2, sigma_n2, log_trunc, 
             e1, e2, g1, g2, a, 0.0, 0.0, si, 0.0, si, sigma_int2, sigma_n2, log_trunc, code
         )
     return out
+
+
+#: a linear-space sum of a galaxy's near-critical nodes is trusted within (1/LINEAR_RANGE,
+#: LINEAR_RANGE) of e^ref (far from under- and overflow); outside it, and where ref is not
+#: finite, the nodes are summed again in logarithms
+LINEAR_RANGE = 1e250
+
+
+@njit(inline=True)
+def _critical_sum(e1, e2, g1, g2, a, si, sn, start, stop):
+    """ln Σ of the near-critical rule's weighted nodes (:func:`bayeswl.noise.mis_node`, less
+    :func:`bayeswl.noise.mis_log_constant`), Gauss–Hermite nodes start…stop of both proposals.
+
+    Summed in linear space relative to ref, the node value at the image proposal's centre
+    (y = χ_obs), by :func:`bayeswl.noise.mis_node_value`: 2 exponentials a node instead of 4
+    transcendental functions; in logarithms (as the numpy reference) where ref or the sum is
+    out of range."""
+    lq1, ln_, det, _ = noise.mis_node_parts(0.0, 0.0, e1, e2, g1, g2, a, si, sn, True)
+    ref = lq1 + ln_ - noise._logaddexp(lq1, ln_ - math.log(det))
+    if math.isfinite(ref):
+        acc = 0.0
+        for image in (False, True):
+            for p in range(start, stop):
+                for q in range(start, stop):
+                    lq1, ln_, det, out = noise.mis_node_parts(
+                        _GH_T[p], _GH_T[q], e1, e2, g1, g2, a, si, sn, image
+                    )
+                    if not out:
+                        acc += _GH_W[p] * _GH_W[q] * noise.mis_node_value(lq1, ln_, det, ref)
+        if 1.0 / LINEAR_RANGE < acc < LINEAR_RANGE:
+            return math.log(acc) + ref
+    top, acc = -math.inf, 0.0
+    for image in (False, True):
+        for p in range(start, stop):
+            for q in range(start, stop):
+                v = (
+                    _GH_LOGW[p]
+                    + _GH_LOGW[q]
+                    + noise.mis_node(_GH_T[p], _GH_T[q], e1, e2, g1, g2, a, si, sn, image)
+                )
+                top, acc = _online_lse(top, acc, v)
+    return _lse_value(top, acc)
 
 
 @njit(inline=True)

@@ -222,6 +222,36 @@ def test_noisy_compiled_equals_numpy(noisy_catalogue):
     assert np.max(np.abs(a[far] - b[far])) < 1e-6
 
 
+@pytest.mark.parametrize("code, tol", [(3, 1e-8), (4, 1e-12), (5, 1e-12)])
+def test_compiled_quadrature_rules_equal_numpy_per_galaxy(code, tol):
+    """The compiled edge and near-critical rules (a linear-space sum about a reference node,
+    falling back to logarithms out of range) against the numpy rules (a log-sum-exp over every
+    node), one galaxy at a time over strong lensing (0.5 ≤ |g| ≤ 2, a lensed or counter-image
+    κ), observed shapes inside and outside the unit disk and σ_n 0.02–0.2."""
+    from bayeswl import shape_kernels as sk
+
+    rng = np.random.default_rng(3)
+    si2 = SIGMA_INT**2
+    log_trunc = noise.log_truncation(SIGMA_INT)
+    trig = np.empty((2, noise.EDGE_ORDER_PHI))
+    n = 300
+    g = rng.uniform(0.5, 2.0, n) * np.exp(1j * rng.uniform(0, 2 * np.pi, n))
+    a = rng.uniform(0.05, 1.0, n)
+    e_obs = rng.uniform(0.0, 1.3, n) * np.exp(1j * rng.uniform(0, 2 * np.pi, n))
+    sn2 = rng.uniform(0.02, 0.2, n) ** 2
+    finite = 0
+    for i in range(n):
+        args = (e_obs[i].real, e_obs[i].imag, g[i].real * a[i], g[i].imag * a[i], a[i], si2,
+                sn2[i], log_trunc, code)  # fmt: skip
+        ref = float(noise.quadrature_log_density(*(np.array([v]) for v in args[:5]), *args[5:])[0])
+        got = sk._quadrature_log_density(*args, trig)
+        assert np.isfinite(got) == np.isfinite(ref)
+        if np.isfinite(ref):
+            finite += 1
+            assert got == pytest.approx(ref, abs=tol)
+    assert finite > n // 2
+
+
 def test_screened_points_lie_far_below_and_keep_the_full_order_rule_elsewhere(noisy_catalogue):
     """Prior draws whose ln L, with the lower-order rule next to critical curves, is more than
     SCREEN_MARGIN below no lens keep that value, within CRITICAL_TOL a lowered galaxy of the
