@@ -88,9 +88,11 @@ def fit_catalogue(
     settings = sampler_settings(model, seed=seed, nlive=nlive)
     volume = space.log_prior_volume()  # before sampling: statements that exclude all fail here
     ckpt = _checkpoint_path(out, settings.engine)
-    run = _sample(model, space, loglike, settings, ckpt, resume=resume, progress=progress)
-    log_prior = space.log_prior(run.samples)
     periodic = space.periodic_ranges()
+    run = _sample(
+        model, space, loglike, settings, ckpt, list(periodic), resume=resume, progress=progress
+    )
+    log_prior = space.log_prior(run.samples)
     est = estimates(run.samples, run.logwt, run.logl, log_prior, periodic)
     polished = polish_maximum(
         loglike.batch,
@@ -138,12 +140,14 @@ def _sample(
     loglike,
     settings: SamplerSpec,
     ckpt: Path | None,
+    periodic: list[int],
     *,
     resume: bool,
     progress: bool | None,
 ):
-    """Run the model's engine, checkpointing to ``ckpt`` (if any) under the fit's fingerprint;
-    ``resume`` continues a checkpoint whose fingerprint matches and refuses any other."""
+    """Run the model's engine, checkpointing to ``ckpt`` (if any) under the fit's fingerprint,
+    with the unit-cube columns ``periodic`` wrapped; ``resume`` continues a checkpoint whose
+    fingerprint matches and refuses any other."""
     tag = ""
     if ckpt is not None:
         fp = fingerprint(model, loglike, settings)
@@ -158,7 +162,7 @@ def _sample(
         checkpoint_tag=tag,
         resume=resume,
         progress=progress,
-        periodic=space.periodic_columns(),
+        periodic=periodic,
     )
 
 
