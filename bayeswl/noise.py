@@ -314,8 +314,14 @@ def mis_node(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n, image):
     −OUTSIDE where χ_s or y leaves the unit disk."""
     log_q1, log_n, abs_detm, out = mis_node_parts(t1, t2, e1, e2, g1, g2, a, sigma_int, sigma_n,
                                                   image)  # fmt: skip
-    val = log_q1 + log_n - _logaddexp(log_q1, log_n - np.log(abs_detm))
-    return val - OUTSIDE * out
+    return mis_node_log_value(log_q1, log_n, abs_detm) - OUTSIDE * out
+
+
+@njit(inline=True)
+def mis_node_log_value(log_q1, log_n, abs_detm):
+    """ln[f/(q₁ + q₂)] of one near-critical node from :func:`mis_node_parts`, f = q₁ n and
+    q₂ = n/|det M|, in logarithms (inside or outside the unit disk alike)."""
+    return log_q1 + log_n - _logaddexp(log_q1, log_n - np.log(abs_detm))
 
 
 @njit(inline=True)

@@ -209,7 +209,7 @@ def _critical_sum(e1, e2, g1, g2, a, si, sn, start, stop):
     transcendental functions; in logarithms (as the numpy reference) where ref or the sum is
     out of range."""
     lq1, ln_, det, _ = noise.mis_node_parts(0.0, 0.0, e1, e2, g1, g2, a, si, sn, True)
-    ref = lq1 + ln_ - noise._logaddexp(lq1, ln_ - math.log(det))
+    ref = noise.mis_node_log_value(lq1, ln_, det)
     if math.isfinite(ref):
         acc = 0.0
         for image in (False, True):
