@@ -33,13 +33,15 @@ import numpy as np
 from .shipped import shipped
 
 
-def _median_time(fn, repeats: int) -> float:
+def call_time(fn, repeats: int, statistic=np.median) -> float:
+    """``statistic`` (median, or min for the least-disturbed run) of ``repeats`` wall-clock
+    timings of ``fn()`` [s]; the caller warms ``fn`` up first where compilation matters."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(statistic(times))
 
 
 def _baseline():
@@ -81,8 +83,8 @@ def bench_physics(quick: bool) -> dict:
 
         batched()
         reps = 3 if quick else (7 if k < 1024 else 3)
-        t_b = _median_time(batched, reps)
-        t_p = _median_time(per_point, 1 if k == 1024 else reps)
+        t_b = call_time(batched, reps)
+        t_p = call_time(per_point, 1 if k == 1024 else reps)
         pairs = k * x.size * 2
         out["rows"].append(
             {
@@ -96,7 +98,7 @@ def bench_physics(quick: bool) -> dict:
     # the compiled path the sampler uses (profile kernels, then g, de-lensing, ln L)
     theta = space.transform(rng.uniform(size=(1024, space.ndim)))
     like.batch(theta[:2])
-    t_f = _median_time(lambda: like.batch(theta), 3)
+    t_f = call_time(lambda: like.batch(theta), 3)
     out["fused_kernel_K1024"] = {
         "us_per_set": 1e6 * t_f / 1024,
         "ns_per_pair": 1e9 * t_f / (1024 * x.size * 2),
@@ -140,8 +142,8 @@ def bench_profile_kernels(x: np.ndarray, y: np.ndarray, geometry, quick: bool) -
         numpy_path()
         t_c, t_n = [], []
         for _ in range(reps):
-            t_c.append(_median_time(compiled, 1))
-            t_n.append(_median_time(numpy_path, 1))
+            t_c.append(call_time(compiled, 1))
+            t_n.append(call_time(numpy_path, 1))
         t_c, t_n = float(np.median(t_c)), float(np.median(t_n))
         rows[name] = {"ns_per_pair_kernel": 1e9 * t_c / (256 * x.size),
                       "ns_per_pair_numpy": 1e9 * t_n / (256 * x.size),
@@ -170,13 +172,13 @@ def bench_likelihood(quick: bool) -> dict:
     reps = 5 if quick else 15
     t_exact, t_opt7 = [], []
     for _ in range(reps):  # interleaved: the ratio is robust to noisy neighbours
-        t_exact.append(_median_time(lambda: like.batch(theta), 1) / len(theta))
-        t_opt7.append(_median_time(lambda: opt7.batch(theta), 1) / len(theta))
+        t_exact.append(call_time(lambda: like.batch(theta), 1) / len(theta))
+        t_opt7.append(call_time(lambda: opt7.batch(theta), 1) / len(theta))
     t_batch, t_o7 = float(np.median(t_exact)), float(np.median(t_opt7))
-    t_single = _median_time(lambda: [like(t) for t in theta[:256]], 3) / 256
+    t_single = call_time(lambda: [like(t) for t in theta[:256]], 3) / 256
     with numpy_reference():
-        t_numpy = _median_time(lambda: [ref(t) for t in theta[:256]], 1 if quick else 3) / 256
-        t_numpy_batch = _median_time(lambda: ref.batch(theta), 1 if quick else 3) / len(theta)
+        t_numpy = call_time(lambda: [ref(t) for t in theta[:256]], 1 if quick else 3) / 256
+        t_numpy_batch = call_time(lambda: ref.batch(theta), 1 if quick else 3) / len(theta)
     pairs = like.e.size * len(space.config.halos)
     return {
         "path": f"{type(like).__name__} ({like.form})",
@@ -209,8 +211,8 @@ def bench_noisy_likelihood(space, like, theta, reps: int) -> dict:
         noisy.batch(pts[:4])
         t_n, t_e = [], []
         for _ in range(reps):
-            t_n.append(_median_time(lambda pts=pts: noisy.batch(pts), 1) / len(pts))
-            t_e.append(_median_time(lambda pts=pts: like.batch(pts), 1) / len(pts))
+            t_n.append(call_time(lambda pts=pts: noisy.batch(pts), 1) / len(pts))
+            t_e.append(call_time(lambda pts=pts: like.batch(pts), 1) / len(pts))
         out[f"us_per_point_noisy_{name}"] = 1e6 * float(np.median(t_n))
         out[f"ratio_noisy_vs_exact_{name}"] = float(np.median(t_n) / np.median(t_e))
     return out

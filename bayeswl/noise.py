@@ -123,6 +123,16 @@ def method(gabs2, sigma_n, e_abs2, s_abs2):
     return (sigma_n > 0.0) * (closed == False) * code  # noqa: E712
 
 
+def rule_codes(e, gamma, one_minus_kappa, sigma_n) -> np.ndarray:
+    """Each galaxy's :func:`method` code (numpy; arrays broadcast), for the complex observed χ
+    ``e``, complex γ (β applied), 1 − κ and the noise σ per component."""
+    e, gamma = np.asarray(e, complex), np.asarray(gamma, complex)
+    a = np.asarray(one_minus_kappa, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s1, s2, *_ = delens_matrix(e.real, e.imag, gamma.real, gamma.imag, a)
+        return method(np.abs(gamma / a) ** 2, sigma_n, np.abs(e) ** 2, s1 * s1 + s2 * s2)
+
+
 @njit(inline=True)
 def delens_matrix(e1, e2, g1, g2, one_minus_kappa):
     """The de-lensed χ_s* = L⁻¹(χ_obs) and the Jacobian M = ∂χ_s/∂χ_obs there, as
@@ -484,8 +494,7 @@ def log_density(
         s1, s2, m11, m12, m21, m22 = delens_matrix(e1, e2, g1, g2, a)
         ratio, add = analytic_parts(s1, s2, m11, m12, m21, m22, g1, g2, a, si2, sn2)
         out = 0.5 * np.log(ratio) + add - math.log(2.0 * math.pi * si2) - log_trunc
-        which = method((g1 * g1 + g2 * g2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2)
-        which = np.minimum(which, max_code)
+        which = np.minimum(rule_codes(e, gamma, a, sn), max_code)
         nodes = {1: ORDERS[0] ** 2, 2: ORDERS[1] ** 2, 3: EDGE_ORDER * EDGE_ORDER_PHI,
                  4: 2 * ORDERS[1] ** 2, 5: 2 * ORDERS[2] ** 2}  # fmt: skip
         for code, j in quadrature_chunks(which, nodes):

@@ -9,12 +9,12 @@ Target (calibration issue): exact ≤ 1.3 × option 7 per point.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
 from bayeswl import likelihood as lk
+from bayeswl.bench import call_time
 from bayeswl.config import load_field, load_model
 from bayeswl.model import ModelSpace
 from bayeswl.simulate import simulate
@@ -38,9 +38,7 @@ def main() -> None:
     times: dict[str, list[float]] = {k: [] for k in variants}
     for _ in range(30):
         for name, like in variants.items():
-            t0 = time.perf_counter()
-            like.batch(theta)
-            times[name].append((time.perf_counter() - t0) / len(theta))
+            times[name].append(call_time(lambda like=like: like.batch(theta), 1) / len(theta))
     pairs = base.x.size * len(space.config.halos)
     med = {k: float(np.median(v)) for k, v in times.items()}
     for k, v in med.items():

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ from sbc_diagnostics import task_problem  # noqa: E402
 from bayeswl import likelihood as lk  # noqa: E402
 from bayeswl import noise  # noqa: E402
 from bayeswl.batch.runspec import load_run  # noqa: E402
+from bayeswl.bench import call_time  # noqa: E402
 from bayeswl.shape_kernels import shape_loglike_noisy  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,24 +37,14 @@ RULES = ("closed form", "GH order 4", "GH order 8", "edge", "critical, order 8",
 
 def _best(fn, repeats: int = 5) -> float:
     fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    return call_time(fn, repeats, min)
 
 
 def rule_codes(like, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each galaxy's rule at the truth, with its κ, γ (β applied) there."""
     kappa, gamma = like.lensing(truth[None, :])
-    a = 1.0 - kappa[0]
-    e = like.e
-    s1, s2, *_ = noise.delens_matrix(e.real, e.imag, gamma[0].real, gamma[0].imag, a)
-    sn = np.broadcast_to(like.sigma_noise, e.shape)
-    with np.errstate(all="ignore"):
-        code = noise.method(np.abs(gamma[0] / a) ** 2, sn, np.abs(e) ** 2, s1 * s1 + s2 * s2)
-    return code, kappa[0], gamma[0]
+    sn = np.broadcast_to(like.sigma_noise, like.e.shape)
+    return noise.rule_codes(like.e, gamma[0], 1.0 - kappa[0], sn), kappa[0], gamma[0]
 
 
 def per_galaxy_cost(like, kappa, gamma, pick: np.ndarray, n: int = 2000) -> float:

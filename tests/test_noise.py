@@ -222,12 +222,16 @@ def test_noisy_compiled_equals_numpy(noisy_catalogue):
     assert np.max(np.abs(a[far] - b[far])) < 1e-6
 
 
-@pytest.mark.parametrize("code, tol", [(3, 1e-8), (4, 1e-12), (5, 1e-12)])
-def test_compiled_quadrature_rules_equal_numpy_per_galaxy(code, tol):
+# The edge rule's compiled φ nodes come from angle addition (one ulp from numpy's cos/sin of
+# the node angle); within 5% of |g| = 1 |det M| of the image shape is so steep (a pole on the
+# unit circle) that the ulp moves ln p by up to ~1e-10. The rule never takes |g| ≥ 0.8.
+@pytest.mark.parametrize("code, tol_critical", [(3, 1e-8), (4, 1e-12), (5, 1e-12)])
+def test_compiled_quadrature_rules_equal_numpy_per_galaxy(code, tol_critical):
     """The compiled edge and near-critical rules (a linear-space sum about a reference node,
     falling back to logarithms out of range) against the numpy rules (a log-sum-exp over every
     node), one galaxy at a time over strong lensing (0.5 ≤ |g| ≤ 2, a lensed or counter-image
-    κ), observed shapes inside and outside the unit disk and σ_n 0.02–0.2."""
+    κ), observed shapes inside and outside the unit disk and σ_n 0.02–0.2: to 1e-12 but within
+    5% of |g| = 1 (``tol_critical`` there)."""
     from bayeswl import shape_kernels as sk
 
     rng = np.random.default_rng(3)
@@ -248,7 +252,8 @@ def test_compiled_quadrature_rules_equal_numpy_per_galaxy(code, tol):
         assert np.isfinite(got) == np.isfinite(ref)
         if np.isfinite(ref):
             finite += 1
-            assert got == pytest.approx(ref, abs=tol)
+            near = abs(abs(g[i]) - 1.0) < 0.05
+            assert got == pytest.approx(ref, abs=tol_critical if near else 1e-12)
     assert finite > n // 2
 
 
@@ -265,9 +270,7 @@ def test_screened_points_lie_far_below_and_keep_the_full_order_rule_elsewhere(no
     ref = lk.ShearLikelihood(space, like.x, like.y, like.e, like.beta, like.sigma, None,
                              like.sigma_noise)  # fmt: skip
     kap, gam = like.lensing(theta)
-    e2 = np.abs(like.e[None, :]) ** 2
-    with np.errstate(all="ignore"):
-        codes = noise.method(np.abs(gam / (1 - kap)) ** 2, like._sn[None, :], e2, e2)
+    codes = noise.rule_codes(like.e[None, :], gam, 1 - kap, like._sn[None, :])
     lowered = np.sum(codes > noise.SCREEN_CODE, axis=1)
     for lik in (like, ref):
         assert_screening(lik, theta, lowered, CRITICAL_TOL)
