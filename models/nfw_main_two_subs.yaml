@@ -36,7 +36,7 @@ sampler:
   nlive: 200
   bound: multi
   sample: rwalk         # fixed explicitly: 'auto' would pick unif, ~15x slower here
-  walks: 80             # steps per new live point; fewer under-cover in 12 dimensions (docs/calibration.md)
+  walks: 160            # steps per new live point; 80 leave the main halo's sigma up to 3% narrow on the paper range (docs/calibration.md)
   facc: 0.3             # target acceptance of a step (dynesty's default 0.5 takes shorter steps)
   queue_size: 40        # walks advanced together, one batched likelihood call per step
   dlogz: 0.5            # stop when the live points could raise ln Z by < 0.5 (docs/calibration.md)

@@ -11,3 +11,6 @@ calibration: {truths: prior}
 configs: {intrinsic: {}}
 realisations: 150
 models: [../models/nfw_main_two_subs.yaml]
+# 80 walks, the setting its results in docs/calibration.md were measured at (the model ships
+# 160 since 2026-12-25); delete the next line to calibrate the shipped setting instead.
+sampler: {walks: 80}

@@ -16,3 +16,6 @@ model_overrides:
     main: {m200: uniform(1e14, 8e14)}
     sub1: {m200: uniform(1e13, 8e13)}
     sub2: {m200: uniform(1e13, 8e13)}
+# 80 walks, the setting its results in docs/calibration.md were measured at (the model ships
+# 160 since 2026-12-25); delete the next line to calibrate the shipped setting instead.
+sampler: {walks: 80}

@@ -219,7 +219,7 @@ def test_cluster_models_take_the_calibrated_sampler(tmp_path):
         assert got == load_model(shipped(f"models/{name}.yaml")).sampler.model_copy(
             update={"seed": 0}
         )
-    assert (one.walks, two.walks) == (100, 80)
+    assert (one.walks, two.walks) == (100, 160)
     assert (own.walks, own.queue_size, own.nlive) == (40, 20, 200)
     bad = tmp_path / "bad.yaml"
     bad.write_text(f.read_text().replace("walks: 40, queue_size: 20", "walks: -3"))
