@@ -494,7 +494,9 @@ def log_density(
         s1, s2, m11, m12, m21, m22 = delens_matrix(e1, e2, g1, g2, a)
         ratio, add = analytic_parts(s1, s2, m11, m12, m21, m22, g1, g2, a, si2, sn2)
         out = 0.5 * np.log(ratio) + add - math.log(2.0 * math.pi * si2) - log_trunc
-        which = np.minimum(rule_codes(e, gamma, a, sn), max_code)
+        # rule_codes' inputs, from the de-lensed shape computed above (not de-lensed again)
+        which = method((g1 * g1 + g2 * g2) / (a * a), sn, e1 * e1 + e2 * e2, s1 * s1 + s2 * s2)
+        which = np.minimum(which, max_code)
         nodes = {1: ORDERS[0] ** 2, 2: ORDERS[1] ** 2, 3: EDGE_ORDER * EDGE_ORDER_PHI,
                  4: 2 * ORDERS[1] ** 2, 5: 2 * ORDERS[2] ** 2}  # fmt: skip
         for code, j in quadrature_chunks(which, nodes):
